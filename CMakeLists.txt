@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.25)
+project(haze VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HAZE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(HAZE_BUILD_TESTS "Build the test suite" ON)
+option(HAZE_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+option(HAZE_WERROR "Treat warnings as errors" OFF)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
+if(HAZE_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(HAZE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(TBB REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(OpenEXR REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+
+configure_file(engine/util/version.h.in ${CMAKE_BINARY_DIR}/generated/engine/util/version.h @ONLY)
+
+# Everything but the CLI entry point goes into one library that the tests link.
+file(GLOB_RECURSE HAZE_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/engine/*.cpp
+  ${CMAKE_SOURCE_DIR}/integrators/*.cpp
+  ${CMAKE_SOURCE_DIR}/mstables/*.cpp
+  ${CMAKE_SOURCE_DIR}/jobs/*.cpp)
+list(FILTER HAZE_SOURCES EXCLUDE REGEX ".*/jobs/main\\.cpp$")
+
+add_library(haze_core STATIC ${HAZE_SOURCES})
+target_include_directories(haze_core PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(haze_core PUBLIC
+  TBB::tbb embree OpenEXR::OpenEXR nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11
+  assimp::assimp PkgConfig::XXHASH PkgConfig::STB)
+
+add_executable(haze jobs/main.cpp)
+target_link_libraries(haze PRIVATE haze_core)
+
+if(HAZE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
