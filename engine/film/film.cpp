@@ -1,0 +1,100 @@
+#include "engine/film/film.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace haze {
+
+FilmLayout::FilmLayout(int width, int height, int order_buckets)
+    : width_(width), height_(height), order_buckets_(order_buckets) {
+  if (width <= 0 || height <= 0) throw std::invalid_argument("film size must be positive");
+  if (order_buckets < 1) throw std::invalid_argument("order_buckets must be >= 1");
+}
+
+std::string FilmLayout::LayerName(int layer) const {
+  if (layer == kColorLayer) return "color";
+  const int order = layer - 1;
+  if (order < order_buckets_) return "order." + std::to_string(order);
+  return "order." + std::to_string(order_buckets_) + "plus";
+}
+
+PassImage::PassImage(const FilmLayout& layout)
+    : layout_(layout), values_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3, 0.0f) {}
+
+void PassImage::Clear() { std::fill(values_.begin(), values_.end(), 0.0f); }
+
+Film::Film(const FilmLayout& layout)
+    : layout_(layout),
+      sum_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3, 0.0),
+      sum_sq_(sum_.size(), 0.0) {}
+
+void Film::AddPass(const PassImage& pass) {
+  const size_t n = sum_.size();
+  const float* v = pass.Layer(0);
+  for (size_t i = 0; i < n; ++i) {
+    const double x = v[i];
+    sum_[i] += x;
+    sum_sq_[i] += x * x;
+  }
+  ++passes_;
+}
+
+void Film::Merge(const Film& other) {
+  if (other.layout_.num_layers() != layout_.num_layers() || other.layout_.num_pixels() != layout_.num_pixels())
+    throw std::invalid_argument("cannot merge films of different layouts");
+  for (size_t i = 0; i < sum_.size(); ++i) {
+    sum_[i] += other.sum_[i];
+    sum_sq_[i] += other.sum_sq_[i];
+  }
+  passes_ += other.passes_;
+}
+
+RGB Film::Mean(int layer, int pixel) const {
+  if (passes_ == 0) return RGB(0);
+  const size_t base = (size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3;
+  return RGB(sum_[base], sum_[base + 1], sum_[base + 2]) / double(passes_);
+}
+
+RGB Film::VarianceOfMean(int layer, int pixel) const {
+  if (passes_ < 2) return RGB(0);
+  const double n = double(passes_);
+  const size_t base = (size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3;
+  RGB out;
+  for (int c = 0; c < 3; ++c) {
+    const double mean = sum_[base + size_t(c)] / n;
+    const double sample_var = std::max(0.0, (sum_sq_[base + size_t(c)] - n * mean * mean) / (n - 1.0));
+    out[c] = sample_var / n;
+  }
+  return out;
+}
+
+ImageLayer Film::MeanLayer(int layer) const {
+  ImageLayer out;
+  out.name = layout_.LayerName(layer);
+  out.width = layout_.width();
+  out.height = layout_.height();
+  out.rgb.resize(size_t(layout_.num_pixels()) * 3);
+  for (int p = 0; p < layout_.num_pixels(); ++p) {
+    const RGB m = Mean(layer, p);
+    for (int c = 0; c < 3; ++c) out.rgb[size_t(p) * 3 + size_t(c)] = float(m[c]);
+  }
+  return out;
+}
+
+std::vector<ImageLayer> Film::ToImageLayers() const {
+  std::vector<ImageLayer> layers;
+  for (int l = 0; l < layout_.num_layers(); ++l) layers.push_back(MeanLayer(l));
+  ImageLayer var;
+  var.name = "variance";
+  var.width = layout_.width();
+  var.height = layout_.height();
+  var.rgb.resize(size_t(layout_.num_pixels()) * 3);
+  for (int p = 0; p < layout_.num_pixels(); ++p) {
+    const RGB v = VarianceOfMean(kColorLayer, p);
+    for (int c = 0; c < 3; ++c) var.rgb[size_t(p) * 3 + size_t(c)] = float(v[c]);
+  }
+  layers.push_back(std::move(var));
+  return layers;
+}
+
+}  // namespace haze

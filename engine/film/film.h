@@ -1,0 +1,95 @@
+// Film: per pixel and per layer, the sum and sum of squares of the per-pass
+// pixel estimates, and the number of passes accumulated.
+//
+// One pass contributes one estimate per pixel (a camera sample, the splats
+// of that pass's light paths, or both), so the variance of the mean follows
+// from passes alone and works the same for gathering and splatting methods.
+//
+// Layers: "color", then "order.0" ... "order.<N-1>" and "order.<N>plus" —
+// contributions split by the number of volume scattering events on the path.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "engine/core/rgb.h"
+#include "engine/film/image_io.h"
+
+namespace haze {
+
+/// Layer indices: kColorLayer, then one per scattering order bucket.
+inline constexpr int kColorLayer = 0;
+
+class FilmLayout {
+ public:
+  FilmLayout() = default;
+  FilmLayout(int width, int height, int order_buckets);
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  int num_pixels() const { return width_ * height_; }
+  /// N: orders 0..N-1 get their own layer, orders >= N share "order.Nplus".
+  int order_buckets() const { return order_buckets_; }
+  int num_layers() const { return 2 + order_buckets_; }
+  int OrderLayer(int order) const { return 1 + (order < order_buckets_ ? order : order_buckets_); }
+  std::string LayerName(int layer) const;
+
+ private:
+  int width_ = 0, height_ = 0, order_buckets_ = 3;
+};
+
+/// One pass's per-pixel estimates for every layer (float: values, not sums).
+class PassImage {
+ public:
+  explicit PassImage(const FilmLayout& layout);
+  const FilmLayout& layout() const { return layout_; }
+  void Clear();
+  /// Adds a path contribution of the given scattering order at a pixel
+  /// (to its order layer and to color).
+  void AddContribution(int pixel, int order, const RGB& value) {
+    Add(pixel, kColorLayer, value);
+    Add(pixel, layout_.OrderLayer(order), value);
+  }
+  void Add(int pixel, int layer, const RGB& value) {
+    float* v = &values_[(size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3];
+    v[0] += float(value.r);
+    v[1] += float(value.g);
+    v[2] += float(value.b);
+  }
+  const float* Layer(int layer) const { return &values_[size_t(layer) * size_t(layout_.num_pixels()) * 3]; }
+
+ private:
+  FilmLayout layout_;
+  std::vector<float> values_;
+};
+
+class Film {
+ public:
+  Film() = default;
+  explicit Film(const FilmLayout& layout);
+
+  const FilmLayout& layout() const { return layout_; }
+  int64_t passes() const { return passes_; }
+
+  /// Adds one pass. Order of calls fixes the floating-point result, so
+  /// callers accumulate passes in pass-index order.
+  void AddPass(const PassImage& pass);
+  /// Adds another film's sums (shard merge); exact when both hold disjoint passes.
+  void Merge(const Film& other);
+
+  RGB Mean(int layer, int pixel) const;
+  /// Estimated variance of the pixel mean (sample variance over passes / passes).
+  RGB VarianceOfMean(int layer, int pixel) const;
+
+  /// Image layers for output: every layer's mean, plus "variance" (of the color mean).
+  std::vector<ImageLayer> ToImageLayers() const;
+  ImageLayer MeanLayer(int layer) const;
+
+ private:
+  FilmLayout layout_;
+  int64_t passes_ = 0;
+  std::vector<double> sum_, sum_sq_;  // [layer][pixel][channel]
+};
+
+}  // namespace haze

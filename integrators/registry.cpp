@@ -1,0 +1,159 @@
+#include "integrators/registry.h"
+
+#include <sstream>
+#include <stdexcept>
+
+#include "integrators/volpath/volpath.h"
+
+namespace haze {
+
+std::vector<ParamSpec> CommonParams() {
+  using T = ParamSpec::Type;
+  return {
+      {"min_order", T::kInt, "0", 0, 1e6, {}, "only paths with at least this many volume events contribute"},
+      {"max_order", T::kInt, "-1", -1, 1e6, {}, "only paths with at most this many volume events contribute (-1: any)"},
+  };
+}
+
+// The table. Add a job type here: name, summary, parameters, stages, tables, factory.
+const std::vector<IntegratorEntry>& IntegratorTable() {
+  static const std::vector<IntegratorEntry> table = [] {
+    std::vector<IntegratorEntry> t;
+    {
+      IntegratorEntry e;
+      e.name = "volpath";
+      e.summary = "unbiased volumetric path tracer with next-event estimation and MIS (the reference)";
+      e.params = VolPathIntegrator::Params();
+      e.stages = {"gather"};
+      e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
+        return std::unique_ptr<Integrator>(new VolPathIntegrator(s, r, p));
+      };
+      t.push_back(std::move(e));
+    }
+    for (auto& e : t) {
+      auto common = CommonParams();
+      e.params.insert(e.params.begin(), common.begin(), common.end());
+    }
+    return t;
+  }();
+  return table;
+}
+
+const IntegratorEntry& FindIntegrator(const std::string& name) {
+  std::string known;
+  for (const auto& e : IntegratorTable()) {
+    if (e.name == name) return e;
+    known += (known.empty() ? "" : ", ") + e.name;
+  }
+  throw std::invalid_argument("unknown integrator \"" + name + "\"; known: " + known);
+}
+
+const nlohmann::json& IntegratorParams::At(const std::string& name) const {
+  auto it = values_.find(name);
+  if (it == values_.end()) throw std::logic_error("integrator parameter not declared: " + name);
+  return it->second;
+}
+double IntegratorParams::Real(const std::string& name) const { return At(name).get<double>(); }
+int IntegratorParams::Int(const std::string& name) const { return At(name).get<int>(); }
+bool IntegratorParams::Bool(const std::string& name) const { return At(name).get<bool>(); }
+const std::string& IntegratorParams::Choice(const std::string& name) const {
+  return At(name).get_ref<const std::string&>();
+}
+nlohmann::json IntegratorParams::ToJson() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [k, v] : values_) j[k] = v;
+  return j;
+}
+
+static std::string RangeText(const ParamSpec& s) {
+  std::ostringstream os;
+  switch (s.type) {
+    case ParamSpec::Type::kInt:
+      os << "an integer in [" << (long long)s.lo << ", " << (long long)s.hi << "]";
+      break;
+    case ParamSpec::Type::kReal:
+      os << "a number in [" << s.lo << ", " << s.hi << "]";
+      break;
+    case ParamSpec::Type::kBool:
+      os << "true or false";
+      break;
+    case ParamSpec::Type::kChoice:
+      os << "one of";
+      for (const auto& c : s.choices) os << " " << c;
+      break;
+  }
+  return os.str();
+}
+
+static nlohmann::json ParseValue(const IntegratorEntry& entry, const ParamSpec& s, const std::string& text) {
+  const std::string where = entry.name + " parameter " + s.name + "=" + text + ": expected " + RangeText(s);
+  switch (s.type) {
+    case ParamSpec::Type::kInt: {
+      size_t used = 0;
+      long long v = 0;
+      try {
+        v = std::stoll(text, &used);
+      } catch (const std::exception&) {
+        throw std::invalid_argument(where);
+      }
+      if (used != text.size() || v < s.lo || v > s.hi) throw std::invalid_argument(where);
+      return int(v);
+    }
+    case ParamSpec::Type::kReal: {
+      size_t used = 0;
+      double v = 0;
+      try {
+        v = std::stod(text, &used);
+      } catch (const std::exception&) {
+        throw std::invalid_argument(where);
+      }
+      if (used != text.size() || !std::isfinite(v) || v < s.lo || v > s.hi) throw std::invalid_argument(where);
+      return v;
+    }
+    case ParamSpec::Type::kBool:
+      if (text == "true" || text == "1") return true;
+      if (text == "false" || text == "0") return false;
+      throw std::invalid_argument(where);
+    case ParamSpec::Type::kChoice:
+      for (const auto& c : s.choices)
+        if (c == text) return text;
+      throw std::invalid_argument(where);
+  }
+  throw std::invalid_argument(where);
+}
+
+IntegratorParams ResolveParams(const IntegratorEntry& entry, const std::map<std::string, std::string>& overrides) {
+  IntegratorParams params;
+  for (const auto& s : entry.params) params.Set(s.name, ParseValue(entry, s, s.default_value));
+  for (const auto& [key, text] : overrides) {
+    const ParamSpec* spec = nullptr;
+    std::string allowed;
+    for (const auto& s : entry.params) {
+      if (s.name == key) spec = &s;
+      allowed += (allowed.empty() ? "" : ", ") + s.name;
+    }
+    if (!spec)
+      throw std::invalid_argument("unknown parameter \"" + key + "\" for integrator " + entry.name +
+                                  "; allowed: " + allowed);
+    params.Set(key, ParseValue(entry, *spec, text));
+  }
+  const int lo = params.Int("min_order"), hi = params.Int("max_order");
+  if (hi >= 0 && hi < lo)
+    throw std::invalid_argument(entry.name + ": max_order (" + std::to_string(hi) + ") < min_order (" +
+                                std::to_string(lo) + ")");
+  return params;
+}
+
+std::string DescribeIntegrators() {
+  std::ostringstream os;
+  for (const auto& e : IntegratorTable()) {
+    os << e.name << ": " << e.summary << "\n  stages:";
+    for (const auto& s : e.stages) os << " " << s;
+    os << (e.uses_ms_tables ? "  (uses multiple-scattering tables)" : "") << "\n";
+    for (const auto& p : e.params)
+      os << "  " << p.name << " = " << p.default_value << "  (" << RangeText(p) << ")  " << p.doc << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace haze

@@ -1,0 +1,134 @@
+// haze command line: render, list, validate, diff.
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "engine/film/image_io.h"
+#include "engine/scene/scene.h"
+#include "engine/util/json_params.h"
+#include "engine/util/version.h"
+#include "integrators/registry.h"
+#include "jobs/metrics.h"
+#include "jobs/render_job.h"
+
+namespace {
+
+// Set by SIGINT/SIGTERM; the pipeline stops starting passes and the job
+// writes the complete passes. The only process-wide state, and it is the
+// CLI's: library code receives a pointer to it.
+std::atomic<bool> g_interrupted{false};
+
+extern "C" void OnSignal(int) {
+  if (g_interrupted.exchange(true)) std::_Exit(130);  // second Ctrl-C: leave now
+}
+
+std::map<std::string, std::string> ParseSets(const std::vector<std::string>& sets) {
+  std::map<std::string, std::string> out;
+  for (const auto& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw std::invalid_argument("--set expects key=value, got \"" + s + "\"");
+    out[s.substr(0, eq)] = s.substr(eq + 1);
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"haze: batch renderer for participating media"};
+  app.set_version_flag("--version", haze::kVersion);
+  app.require_subcommand(1);
+  app.fallthrough();  // -v and -q also work after the subcommand
+  int verbosity = 0;
+  bool quiet = false;
+  app.add_flag("-v,--verbose", verbosity, "more log output (repeat for trace)");
+  app.add_flag("-q,--quiet", quiet, "only warnings and errors, no progress bar");
+
+  // render
+  haze::RenderRequest req;
+  std::vector<std::string> sets;
+  int64_t spp = 0;
+  double seconds = 0;
+  auto* render = app.add_subcommand("render", "render a scene with one integrator");
+  render->add_option("scene", req.scene_path, "scene JSON file")->required()->check(CLI::ExistingFile);
+  render->add_option("--integrator,-i", req.integrator, "job type (see `haze list`)")->capture_default_str();
+  render->add_option("--set", sets, "integrator parameter key=value (repeatable)");
+  auto* spp_opt = render->add_option("--spp", spp, "samples per pixel (= passes)")->check(CLI::PositiveNumber);
+  auto* time_opt = render->add_option("--time", seconds, "render time budget in seconds")->check(CLI::PositiveNumber);
+  spp_opt->excludes(time_opt);
+  render->add_option("--seed", req.seed, "random seed")->capture_default_str();
+  render->add_option("--threads,-t", req.threads, "worker threads (0: all cores)")->capture_default_str();
+  render->add_option("--first-pass", req.first_pass, "global index of the first pass (shards)")
+      ->capture_default_str();
+  render->add_option("--order-layers", req.order_layers, "N: layers order.0..order.N-1 and order.Nplus")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  render->add_option("--checkpoint", req.checkpoint_interval, "seconds between checkpoints (0: none)")
+      ->capture_default_str();
+  render->add_option("--exposure", req.png_exposure, "PNG preview exposure in stops")->capture_default_str();
+  render->add_option("-o,--output", req.output, "output EXR path (OUT.json, OUT.png beside it)")->required();
+
+  auto* list = app.add_subcommand("list", "list job types and their parameters");
+
+  std::string validate_path;
+  auto* validate = app.add_subcommand("validate", "check a scene file without rendering");
+  validate->add_option("file", validate_path, "scene JSON file")->required();
+
+  std::string diff_a, diff_b, diff_layer = "color";
+  auto* diff = app.add_subcommand("diff", "compare an image against a reference: MSE, relMSE, means");
+  diff->add_option("image", diff_a, "EXR to test")->required()->check(CLI::ExistingFile);
+  diff->add_option("reference", diff_b, "reference EXR")->required()->check(CLI::ExistingFile);
+  diff->add_option("--layer", diff_layer, "layer to compare")->capture_default_str();
+
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_pattern("[%H:%M:%S] [%^%l%$] %v");
+  spdlog::set_level(quiet ? spdlog::level::warn
+                          : (verbosity >= 2 ? spdlog::level::trace
+                                            : (verbosity == 1 ? spdlog::level::debug : spdlog::level::info)));
+
+  try {
+    if (*render) {
+      if (spp == 0 && seconds == 0) throw std::invalid_argument("give a budget: --spp N or --time SEC");
+      req.budget.passes = spp;
+      req.budget.seconds = seconds;
+      req.params = ParseSets(sets);
+      req.progress = !quiet;
+      req.cancel = &g_interrupted;
+      std::signal(SIGINT, OnSignal);
+      std::signal(SIGTERM, OnSignal);
+      const auto result = haze::RunRender(req);
+      std::printf("wrote %s %s %s (%lld passes, %.2f s)\n", result.exr_path.c_str(), result.json_path.c_str(),
+                  result.png_path.c_str(), static_cast<long long>(result.stats.passes),
+                  result.stats.render_seconds);
+      return result.stats.cancelled ? 130 : 0;
+    }
+    if (*list) {
+      std::cout << haze::DescribeIntegrators();
+      return 0;
+    }
+    if (*validate) {
+      const auto scene = haze::LoadScene(validate_path);
+      std::printf("%s: ok (%zu shapes, %zu media, %zu lights, %dx%d)\n", validate_path.c_str(),
+                  scene->shapes.size(), scene->media.size(), scene->lights.size(), scene->camera.width,
+                  scene->camera.height);
+      return 0;
+    }
+    if (*diff) {
+      const auto a = haze::ReadExr(diff_a);
+      const auto b = haze::ReadExr(diff_b);
+      const auto d = haze::CompareLayers(haze::FindLayer(a, diff_layer, diff_a), haze::FindLayer(b, diff_layer, diff_b));
+      std::printf("layer %s: MSE %.6g  relMSE %.6g  mean %.6g (image) %.6g (reference)\n", diff_layer.c_str(), d.mse,
+                  d.rel_mse, d.mean_a, d.mean_b);
+      return 0;
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

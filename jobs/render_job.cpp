@@ -1,0 +1,145 @@
+#include "jobs/render_job.h"
+
+#include <ctime>
+#include <filesystem>
+#include <stdexcept>
+
+#include <spdlog/spdlog.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+#include <xxhash.h>
+
+#include "engine/film/image_io.h"
+#include "engine/util/atomic_file.h"
+#include "engine/util/progress.h"
+#include "engine/util/version.h"
+#include "integrators/registry.h"
+
+namespace haze {
+
+namespace fs = std::filesystem;
+
+std::string SidecarPath(const std::string& exr_path) { return fs::path(exr_path).replace_extension(".json"); }
+std::string PreviewPath(const std::string& exr_path) { return fs::path(exr_path).replace_extension(".png"); }
+
+namespace {
+
+std::string Hex64(uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::string UtcNow() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const IntegratorParams& params,
+                           const Film& film, const PipelineStats& stats, int threads, bool final_output) {
+  const std::string params_text = params.ToJson().dump();
+  nlohmann::json j;
+  j["version"] = kVersion;
+  j["scene"] = req.scene_path;
+  j["scene_hash"] = Hex64(scene.hash);
+  j["integrator"] = req.integrator;
+  j["params"] = params.ToJson();
+  j["params_hash"] = Hex64(XXH64(params_text.data(), params_text.size(), 0));
+  j["seed"] = req.seed;
+  j["first_pass"] = req.first_pass;
+  j["passes"] = film.passes();
+  j["spp"] = film.passes();  // one camera sample per pixel per pass
+  j["width"] = film.layout().width();
+  j["height"] = film.layout().height();
+  j["order_layers"] = film.layout().order_buckets();
+  j["budget"] = {{"passes", req.budget.passes}, {"seconds", req.budget.seconds}};
+  j["wall_seconds"] = stats.render_seconds;
+  j["cpu_seconds"] = stats.cpu_seconds;
+  j["checkpoint_seconds"] = stats.checkpoint_seconds;
+  j["table_seconds"] = 0.0;
+  j["threads"] = threads;
+  j["interrupted"] = stats.cancelled;
+  j["complete"] = final_output;
+  j["written_at"] = UtcNow();
+  std::vector<std::string> layers;
+  for (int l = 0; l < film.layout().num_layers(); ++l) layers.push_back(film.layout().LayerName(l));
+  layers.push_back("variance");
+  j["layers"] = layers;
+  return j;
+}
+
+void WriteOutputs(const RenderRequest& req, const Film& film, const nlohmann::json& sidecar) {
+  ImageFile image;
+  image.layers = film.ToImageLayers();
+  for (const char* key : {"version", "scene_hash", "integrator", "params_hash", "seed", "passes", "spp",
+                          "wall_seconds", "cpu_seconds"}) {
+    const auto& v = sidecar.at(key);
+    image.attributes[std::string("haze.") + key] = v.is_string() ? v.get<std::string>() : v.dump();
+  }
+  image.attributes["haze.params"] = sidecar.at("params").dump();
+  WriteExr(req.output, image);
+  WritePngPreview(PreviewPath(req.output), image.layers[size_t(kColorLayer)], req.png_exposure);
+  // The sidecar goes last: its presence with "complete" says the EXR is whole.
+  WriteTextAtomically(SidecarPath(req.output), sidecar.dump(2) + "\n");
+}
+
+}  // namespace
+
+RenderResult RunRender(const RenderRequest& req) {
+  if (req.output.empty()) throw std::invalid_argument("no output path given (-o OUT.exr)");
+  if (fs::path(req.output).extension() != ".exr")
+    throw std::invalid_argument("output must end in .exr: " + req.output);
+  if (req.order_layers < 1 || req.order_layers > 64)
+    throw std::invalid_argument("order layers must be in [1, 64]");
+
+  // Everything that can be wrong with the inputs fails here, before any output.
+  const IntegratorEntry& entry = FindIntegrator(req.integrator);
+  const IntegratorParams params = ResolveParams(entry, req.params);
+  auto scene = LoadScene(req.scene_path);
+
+  const int threads = req.threads > 0 ? req.threads : tbb::info::default_concurrency();
+  tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism, size_t(threads));
+
+  RenderSettings settings;
+  settings.seed = req.seed;
+  settings.layout = FilmLayout(scene->camera.width, scene->camera.height, req.order_layers);
+  settings.min_order = params.Int("min_order");
+  settings.max_order = params.Int("max_order");
+  auto integrator = entry.factory(*scene, settings, params);
+
+  Film film(settings.layout);
+  PipelineOptions options;
+  options.budget = req.budget;
+  options.first_pass = req.first_pass;
+  options.checkpoint_interval = req.checkpoint_interval;
+  options.cancel = req.cancel;
+
+  spdlog::info("rendering {} with {} ({}x{}, {} threads, seed {})", req.scene_path, req.integrator,
+               settings.layout.width(), settings.layout.height(), threads, req.seed);
+  ProgressBar bar(req.integrator, req.progress);
+  auto progress = [&](const PipelineStats& s) {
+    const double fraction = req.budget.passes > 0 ? double(s.passes) / double(req.budget.passes)
+                                                  : s.render_seconds / req.budget.seconds;
+    bar.Update(fraction, std::to_string(s.passes) + " passes");
+  };
+  auto checkpoint = [&](const Film& f, const PipelineStats& s) {
+    WriteOutputs(req, f, MakeSidecar(req, *scene, params, f, s, threads, false));
+    spdlog::debug("checkpoint at {} passes", s.passes);
+  };
+
+  RenderResult result;
+  result.stats = RunPipeline(*integrator, options, film, checkpoint, progress);
+  bar.Finish(std::to_string(result.stats.passes) + " passes");
+  if (result.stats.cancelled) spdlog::warn("interrupted after {} passes; writing what is complete", film.passes());
+
+  result.sidecar = MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled);
+  WriteOutputs(req, film, result.sidecar);
+  result.exr_path = req.output;
+  result.json_path = SidecarPath(req.output);
+  result.png_path = PreviewPath(req.output);
+  return result;
+}
+
+}  // namespace haze

@@ -1,0 +1,88 @@
+// Helpers for analytic render tests: build a scene from JSON text, render a
+// fixed number of passes with a registered integrator, and read back means
+// with standard errors estimated from the film (variance over passes).
+#pragma once
+
+#include <cmath>
+#include <map>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include "engine/graph/pipeline.h"
+#include "engine/scene/scene.h"
+#include "integrators/registry.h"
+
+namespace haze::test {
+
+struct Rendered {
+  std::unique_ptr<Scene> scene;
+  Film film;
+};
+
+inline std::unique_ptr<Scene> SceneFromJson(const std::string& text) {
+  return ParseScene(nlohmann::json::parse(text), "<test scene>", HAZE_SOURCE_DIR);
+}
+
+inline Rendered Render(const std::string& scene_json, const std::string& integrator, int64_t passes,
+                       const std::map<std::string, std::string>& params = {}, uint64_t seed = 7,
+                       int threads = 0, int order_layers = 3) {
+  Rendered r;
+  r.scene = SceneFromJson(scene_json);
+  const IntegratorEntry& entry = FindIntegrator(integrator);
+  const IntegratorParams p = ResolveParams(entry, params);
+  RenderSettings settings;
+  settings.seed = seed;
+  settings.layout = FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers);
+  settings.min_order = p.Int("min_order");
+  settings.max_order = p.Int("max_order");
+  auto integ = entry.factory(*r.scene, settings, p);
+  r.film = Film(settings.layout);
+  PipelineOptions options;
+  options.budget.passes = passes;
+  std::unique_ptr<tbb::global_control> limit;
+  if (threads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+  RunPipeline(*integ, options, r.film);
+  return r;
+}
+
+/// Mean over a pixel rectangle of one channel of a layer, and its standard
+/// error: pixels are independent estimates, so Var(mean) = sum Var_i / n^2.
+struct Estimate {
+  double mean = 0, se = 0;
+};
+
+inline Estimate RegionMean(const Film& film, int layer, int channel, int x0, int y0, int x1, int y1) {
+  Estimate e;
+  double var = 0;
+  int n = 0;
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x) {
+      const int p = y * film.layout().width() + x;
+      e.mean += film.Mean(layer, p)[channel];
+      var += film.VarianceOfMean(layer, p)[channel];
+      ++n;
+    }
+  }
+  e.mean /= n;
+  e.se = std::sqrt(var) / n;
+  return e;
+}
+
+inline Estimate ImageMean(const Film& film, int layer, int channel) {
+  return RegionMean(film, layer, channel, 0, 0, film.layout().width(), film.layout().height());
+}
+
+/// |estimate - expected| within k standard errors, and the test is sharp:
+/// the standard error is below `max_rel_se` of the expected value.
+inline void ExpectAgrees(const Estimate& e, double expected, const std::string& what, double k = 4.0,
+                         double max_rel_se = 0.02) {
+  EXPECT_LT(e.se, max_rel_se * std::abs(expected) + 1e-12) << what << ": too noisy to be a test";
+  EXPECT_NEAR(e.mean, expected, k * e.se + 1e-12)
+      << what << ": mean " << e.mean << " +- " << e.se << ", expected " << expected;
+}
+
+}  // namespace haze::test
