@@ -47,6 +47,12 @@ file(GLOB_RECURSE HAZE_SOURCES CONFIGURE_DEPENDS
 list(FILTER HAZE_SOURCES EXCLUDE REGEX ".*/jobs/main\\.cpp$")
 
 add_library(haze_core STATIC ${HAZE_SOURCES})
+if(HAZE_SANITIZE)
+  # oneTBB 2021.8's flow-graph headers downcast a task after running its
+  # destructor (graph_task::destruct_and_deallocate), which UBSan's vptr check
+  # reports; the object memory is still valid. Only the pipeline includes them.
+  set_source_files_properties(engine/graph/pipeline.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=vptr)
+endif()
 target_include_directories(haze_core PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(haze_core PUBLIC
   TBB::tbb embree OpenEXR::OpenEXR nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11

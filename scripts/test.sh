@@ -11,7 +11,5 @@ ctest --preset release -j "$jobs" --timeout 900
 
 if [ "${HAZE_SKIP_ASAN:-0}" != "1" ]; then
   scripts/setup.sh asan
-  # The sanitizer run repeats everything except the slow physics renders,
-  # which exercise the same code paths as the e2e and unit tests at ~3x the cost.
-  ctest --preset asan -j "$jobs" --timeout 1800 -LE physics
+  ctest --preset asan -j "$jobs" --timeout 1800
 fi

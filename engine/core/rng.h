@@ -42,11 +42,13 @@ inline std::array<uint32_t, 4> Philox4x32(std::array<uint32_t, 4> ctr, std::arra
 class Rng {
  public:
   Rng(uint64_t seed, uint64_t pass, uint64_t index)
-      : key_{uint32_t(seed), uint32_t(seed >> 32)},
-        pass_lo_(uint32_t(pass)),
-        pass_hi_(uint32_t(pass >> 32)),
+      // Counter words: draw block, index (64 bits), pass (low 32 bits). The
+      // key carries the seed; the pass's high bits (beyond 4 billion passes)
+      // are folded into it. Distinct (pass < 2^32, index) never share a stream.
+      : key_{uint32_t(seed) ^ (uint32_t(pass >> 32) * 0x85EBCA6Bu), uint32_t(seed >> 32)},
         index_lo_(uint32_t(index)),
-        index_hi_(uint32_t(index >> 32) ^ 0x9E3779B9u) {}
+        index_hi_(uint32_t(index >> 32)),
+        pass_lo_(uint32_t(pass)) {}
 
   /// Uniform double in [0, 1) with 53 random bits.
   double Uniform() {
@@ -69,15 +71,12 @@ class Rng {
 
  private:
   void Refill() {
-    // The counter words carry pass, index and the block number; the pass
-    // and index are mixed into different words so that neighbouring pixels
-    // and passes never share a counter.
-    block_ = Philox4x32({block_counter_++, index_lo_, pass_lo_ ^ (index_hi_ * 0x85EBCA6Bu), pass_hi_}, key_);
+    block_ = Philox4x32({block_counter_++, index_lo_, index_hi_, pass_lo_}, key_);
     buffered_ = 4;
   }
 
   std::array<uint32_t, 2> key_;
-  uint32_t pass_lo_, pass_hi_, index_lo_, index_hi_;
+  uint32_t index_lo_, index_hi_, pass_lo_;
   uint32_t block_counter_ = 0;
   std::array<uint32_t, 4> block_{};
   int buffered_ = 0;

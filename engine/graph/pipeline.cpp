@@ -5,6 +5,7 @@
 #include <chrono>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include <tbb/blocked_range.h>
@@ -76,10 +77,6 @@ class Run {
       return next_pass_++;
     });
     limiter_node<int64_t> limiter(g, slots);
-    function_node<int64_t, int64_t> light_pass(g, unlimited, [this](int64_t pass) {
-      Guard([&] { integrator_.LightPass(pass, SlotOf(pass).state.get()); });
-      return pass;
-    });
     function_node<int64_t, int64_t> gather(g, unlimited, [this](int64_t pass) {
       Guard([&] { Gather(pass); });
       return pass;
@@ -91,9 +88,14 @@ class Run {
     });
 
     make_edge(source, limiter);
-    if (integrator_.HasLightPass()) {  // only the nodes the integrator needs
-      make_edge(limiter, light_pass);
-      make_edge(light_pass, gather);
+    std::optional<function_node<int64_t, int64_t>> light_pass;  // only built when the integrator has one
+    if (integrator_.HasLightPass()) {
+      light_pass.emplace(g, unlimited, [this](int64_t pass) {
+        Guard([&] { integrator_.LightPass(pass, SlotOf(pass).state.get()); });
+        return pass;
+      });
+      make_edge(limiter, *light_pass);
+      make_edge(*light_pass, gather);
     } else {
       make_edge(limiter, gather);
     }

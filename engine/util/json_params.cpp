@@ -5,6 +5,82 @@
 
 namespace haze {
 
+namespace {
+
+// nlohmann refuses a number literal that overflows a double (1e999) with
+// out_of_range 406 rather than a parse_error, and the DOM parser reports
+// no position for it. Re-parse with SAX, tracking the JSON pointer of the
+// value being read, to say where the bad number is.
+class OverflowLocator : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  std::string pointer;  // of the offending value, once parse_error was called
+  std::string token;    // the offending number as written
+  size_t byte = 0;      // where it starts
+
+  bool null() override { return Value(); }
+  bool boolean(bool) override { return Value(); }
+  bool number_integer(number_integer_t) override { return Value(); }
+  bool number_unsigned(number_unsigned_t) override { return Value(); }
+  bool number_float(number_float_t, const string_t&) override { return Value(); }
+  bool string(string_t&) override { return Value(); }
+  bool binary(binary_t&) override { return Value(); }
+  bool start_object(size_t) override { return Push(false); }
+  bool key(string_t& k) override {
+    stack_.back().key = k;
+    return true;
+  }
+  bool end_object() override { return Pop(); }
+  bool start_array(size_t) override { return Push(true); }
+  bool end_array() override { return Pop(); }
+  bool parse_error(size_t position, const std::string& last_token,
+                   const nlohmann::detail::exception&) override {
+    for (const Frame& f : stack_) {
+      const std::string part = f.array ? std::to_string(f.next) : f.key;
+      std::string escaped;  // RFC 6901: "~" -> "~0", "/" -> "~1"
+      for (char ch : part) escaped += ch == '~' ? "~0" : (ch == '/' ? "~1" : std::string(1, ch));
+      pointer += "/" + escaped;
+    }
+    token = last_token;
+    byte = position >= last_token.size() ? position - last_token.size() : 0;  // position is past the token
+    return false;
+  }
+
+ private:
+  struct Frame {
+    bool array = false;
+    size_t next = 0;  // arrays: index of the value being read
+    std::string key;  // objects: key of the value being read
+  };
+  bool Value() {
+    if (!stack_.empty() && stack_.back().array) ++stack_.back().next;
+    return true;
+  }
+  bool Push(bool array) {
+    stack_.push_back({array, 0, ""});
+    return true;
+  }
+  bool Pop() {
+    stack_.pop_back();
+    return Value();
+  }
+  std::vector<Frame> stack_;
+};
+
+[[noreturn]] void ThrowOverflow(const std::string& path, const std::string& text) {
+  OverflowLocator locator;
+  nlohmann::json::sax_parse(text, &locator, nlohmann::json::input_format_t::json, false);
+  size_t line = 1, col = 1;
+  for (size_t i = 0; i < locator.byte && i < text.size(); ++i) {
+    col = text[i] == '\n' ? 1 : col + 1;
+    if (text[i] == '\n') ++line;
+  }
+  throw InputError(path, locator.pointer,
+                   "expected a finite number, got " + locator.token + " (overflows a double; line " +
+                       std::to_string(line) + ", column " + std::to_string(col) + ")");
+}
+
+}  // namespace
+
 InputError::InputError(const std::string& file, const std::string& pointer, const std::string& what)
     : std::runtime_error(file + ": " + (pointer.empty() ? std::string("/") : pointer) + ": " + what),
       file_(file),
@@ -17,6 +93,8 @@ nlohmann::json ReadJsonFile(const std::string& path) {
   ss << in.rdbuf();
   try {
     return nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::out_of_range&) {
+    ThrowOverflow(path, ss.str());
   } catch (const nlohmann::json::parse_error& e) {
     // e.byte is the offset of the error: turn it into line and column.
     const std::string text = ss.str();

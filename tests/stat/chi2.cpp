@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -50,18 +51,46 @@ double GammaQContinuedFraction(double a, double x) {
   return GammaPrefactor(a, x) * h;
 }
 
+// Evaluations one AdaptiveSimpson call may spend: a jump or an integrable
+// singularity costs ~4 per level, so this only stops integrands that are
+// rough everywhere (which would otherwise take 2^max_depth evaluations).
+constexpr int64_t kSimpsonBudget = 200000;
+
 double SimpsonRecurse(const std::function<double(double)>& f, double a, double b, double fa, double fm, double fb,
-                      double whole, double eps, int depth, int max_depth) {
+                      double whole, double eps, int depth, int max_depth, int64_t* budget) {
   const double m = 0.5 * (a + b);
   const double lm = 0.5 * (a + m), rm = 0.5 * (m + b);
   const double flm = f(lm), frm = f(rm);
+  *budget -= 2;
   const double left = (m - a) / 6.0 * (fa + 4.0 * flm + fm);
   const double right = (b - m) / 6.0 * (fm + 4.0 * frm + fb);
   const double delta = left + right - whole;
   // 15 = 2^4 - 1: Simpson's error ratio between one and two panels.
-  if (depth >= max_depth || std::abs(delta) <= 15.0 * eps) return left + right + delta / 15.0;
-  return SimpsonRecurse(f, a, m, fa, flm, fm, left, 0.5 * eps, depth + 1, max_depth) +
-         SimpsonRecurse(f, m, b, fm, frm, fb, right, 0.5 * eps, depth + 1, max_depth);
+  if (depth >= max_depth || *budget <= 0 || !std::isfinite(delta) || std::abs(delta) <= 15.0 * eps) {
+    return left + right + delta / 15.0;
+  }
+  return SimpsonRecurse(f, a, m, fa, flm, fm, left, 0.5 * eps, depth + 1, max_depth, budget) +
+         SimpsonRecurse(f, m, b, fm, frm, fb, right, 0.5 * eps, depth + 1, max_depth, budget);
+}
+
+// Wraps a pdf so that negative or non-finite values are counted (and read as
+// 0, keeping the quadrature sane) instead of poisoning the expected counts.
+template <typename Arg>
+struct CheckedPdf {
+  const std::function<double(Arg)>& pdf;
+  uint64_t bad = 0;
+  double operator()(Arg x) {
+    const double v = pdf(x);
+    if (std::isfinite(v) && v >= 0) return v;
+    ++bad;
+    return 0.0;
+  }
+};
+
+void ReportBadPdf(uint64_t bad, Chi2Result* r) {
+  if (bad == 0) return;
+  r->passed = false;
+  r->report += "FAIL: the pdf returned " + std::to_string(bad) + " negative or non-finite values\n";
 }
 
 std::string Format(const char* fmt, double a, double b, double c = 0, double d = 0) {
@@ -101,6 +130,14 @@ void CheckIntegral(double integral, const Chi2Options& opt, Chi2Result* r) {
 
 }  // namespace
 
+uint64_t SeedOffset() {
+  static const uint64_t offset = [] {
+    const char* env = std::getenv("HAZE_CHI2_SEED_OFFSET");
+    return env != nullptr ? std::strtoull(env, nullptr, 10) : 0ull;
+  }();
+  return offset;
+}
+
 double RegularizedGammaP(double a, double x) {
   if (!(a > 0) || !(x >= 0)) return std::numeric_limits<double>::quiet_NaN();
   if (x == 0) return 0;
@@ -130,12 +167,13 @@ double AdaptiveSimpson(const std::function<double(double)>& f, double a, double 
   const int panels = 1 << std::max(0, min_depth);
   const double h = (b - a) / panels;
   double sum = 0, x0 = a, f0 = f(a);
+  int64_t budget = kSimpsonBudget;
   for (int i = 0; i < panels; ++i) {
     const double x1 = i + 1 == panels ? b : a + (i + 1) * h;
     const double xm = 0.5 * (x0 + x1);
     const double fm = f(xm), f1 = f(x1);
     const double whole = (x1 - x0) / 6.0 * (f0 + 4.0 * fm + f1);
-    sum += SimpsonRecurse(f, x0, x1, f0, fm, f1, whole, eps / panels, 0, max_depth);
+    sum += SimpsonRecurse(f, x0, x1, f0, fm, f1, whole, eps / panels, 0, max_depth, &budget);
     x0 = x1;
     f0 = f1;
   }
@@ -233,7 +271,7 @@ Chi2Result SphereChi2Test(const DirectionSampler& sample, const DirectionPdf& pd
   std::vector<double> observed(invalid + 1, 0.0), expected(invalid + 1, 0.0);
 
   for (uint64_t i = 0; i < opt.samples; ++i) {
-    Rng rng(opt.seed, 0, i);
+    Rng rng(opt.seed + SeedOffset(), 0, i);
     const std::optional<Vec3> w = sample(rng);
     if (!w || !IsFinite(*w) || std::abs(LengthSquared(*w) - 1.0) > 1e-9) {
       observed[invalid] += 1;
@@ -249,6 +287,7 @@ Chi2Result SphereChi2Test(const DirectionSampler& sample, const DirectionPdf& pd
 
   double integral = 0;
   const double dphi = kTwoPi / np;
+  CheckedPdf<const Vec3&> checked{pdf};
   for (int ti = 0; ti < nt; ++ti) {
     for (int pi = 0; pi < np; ++pi) {
       const double c0 = edges[size_t(ti)], c1 = edges[size_t(ti) + 1];
@@ -257,7 +296,7 @@ Chi2Result SphereChi2Test(const DirectionSampler& sample, const DirectionPdf& pd
         const double cp = std::cos(phi), sp = std::sin(phi);
         const auto f = [&](double c) {
           const double s = SafeSqrt(1.0 - c * c);
-          return pdf(bins.frame.ToWorld({s * cp, s * sp, c}));
+          return checked(bins.frame.ToWorld({s * cp, s * sp, c}));
         };
         return AdaptiveSimpson(f, c0, c1, 0.1 * opt.quadrature_eps / (p1 - p0));
       };
@@ -275,6 +314,15 @@ Chi2Result SphereChi2Test(const DirectionSampler& sample, const DirectionPdf& pd
   Chi2Result r = Chi2FromCounts(observed, expected, label, opt);
   r.invalid = uint64_t(observed[invalid]);
   CheckIntegral(integral, opt, &r);
+  ReportBadPdf(checked.bad, &r);
+  const Frame& fr = bins.frame;
+  const double skew = std::max({std::abs(Dot(fr.s, fr.t)), std::abs(Dot(fr.s, fr.n)), std::abs(Dot(fr.t, fr.n)),
+                                std::abs(LengthSquared(fr.s) - 1), std::abs(LengthSquared(fr.t) - 1),
+                                std::abs(LengthSquared(fr.n) - 1)});
+  if (!(skew < 1e-9)) {  // the cells would not tile the sphere
+    r.passed = false;
+    r.report += "FAIL: the binning frame is not orthonormal\n";
+  }
   return r;
 }
 
@@ -285,7 +333,7 @@ Chi2Result IntervalChi2Test(const std::function<std::optional<double>(Rng&)>& sa
   const size_t cells = edges.size() - 1, invalid = cells;
   std::vector<double> observed(cells + 1, 0.0), expected(cells + 1, 0.0);
   for (uint64_t i = 0; i < opt.samples; ++i) {
-    Rng rng(opt.seed, 0, i);
+    Rng rng(opt.seed + SeedOffset(), 0, i);
     const std::optional<double> x = sample(rng);
     if (!x || !(*x >= edges.front() && *x <= edges.back())) {
       observed[invalid] += 1;
@@ -294,8 +342,10 @@ Chi2Result IntervalChi2Test(const std::function<std::optional<double>(Rng&)>& sa
     observed[size_t(EdgeIndex(edges, *x))] += 1;
   }
   double integral = 0;
+  CheckedPdf<double> checked{pdf};
+  const std::function<double(double)> f = [&](double x) { return checked(x); };
   for (size_t k = 0; k < cells; ++k) {
-    const double mass = AdaptiveSimpson(pdf, edges[k], edges[k + 1], opt.quadrature_eps);
+    const double mass = AdaptiveSimpson(f, edges[k], edges[k + 1], opt.quadrature_eps);
     integral += mass;
     expected[k] = mass * double(opt.samples);
   }
@@ -306,6 +356,7 @@ Chi2Result IntervalChi2Test(const std::function<std::optional<double>(Rng&)>& sa
   Chi2Result r = Chi2FromCounts(observed, expected, label, opt);
   r.invalid = uint64_t(observed[invalid]);
   CheckIntegral(integral, opt, &r);
+  ReportBadPdf(checked.bad, &r);
   return r;
 }
 
@@ -316,7 +367,7 @@ Chi2Result Grid2DChi2Test(const std::function<std::optional<Point2>(Rng&)>& samp
   const size_t invalid = size_t(nx) * size_t(ny);
   std::vector<double> observed(invalid + 1, 0.0), expected(invalid + 1, 0.0);
   for (uint64_t i = 0; i < opt.samples; ++i) {
-    Rng rng(opt.seed, 0, i);
+    Rng rng(opt.seed + SeedOffset(), 0, i);
     const std::optional<Point2> p = sample(rng);
     if (!p || !(p->x >= lo.x && p->x <= hi.x && p->y >= lo.y && p->y <= hi.y)) {
       observed[invalid] += 1;
@@ -325,11 +376,12 @@ Chi2Result Grid2DChi2Test(const std::function<std::optional<Point2>(Rng&)>& samp
     observed[size_t(EdgeIndex(ey, p->y)) * size_t(nx) + size_t(EdgeIndex(ex, p->x))] += 1;
   }
   double integral = 0;
+  CheckedPdf<Point2> checked{pdf};
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const double x0 = ex[size_t(i)], x1 = ex[size_t(i) + 1], y0 = ey[size_t(j)], y1 = ey[size_t(j) + 1];
       const auto over_y = [&](double x) {
-        return AdaptiveSimpson([&](double y) { return pdf({x, y}); }, y0, y1,
+        return AdaptiveSimpson([&](double y) { return checked({x, y}); }, y0, y1,
                                0.1 * opt.quadrature_eps / (x1 - x0));
       };
       const double mass = AdaptiveSimpson(over_y, x0, x1, opt.quadrature_eps);
@@ -345,6 +397,7 @@ Chi2Result Grid2DChi2Test(const std::function<std::optional<Point2>(Rng&)>& samp
   Chi2Result r = Chi2FromCounts(observed, expected, label, opt);
   r.invalid = uint64_t(observed[invalid]);
   CheckIntegral(integral, opt, &r);
+  ReportBadPdf(checked.bad, &r);
   return r;
 }
 
@@ -369,7 +422,7 @@ Chi2Result BarycentricChi2Test(const std::function<std::optional<Point2>(Rng&)>&
   std::vector<double> observed(expected.size(), 0.0);
   constexpr double kSlack = 1e-12;  // rounding of b0 + b1 at the diagonal
   for (uint64_t s = 0; s < opt.samples; ++s) {
-    Rng rng(opt.seed, 0, s);
+    Rng rng(opt.seed + SeedOffset(), 0, s);
     const std::optional<Point2> b = sample(rng);
     if (!b || !std::isfinite(b->x) || !std::isfinite(b->y) || b->x < -kSlack || b->y < -kSlack ||
         b->x + b->y > 1.0 + kSlack) {
@@ -407,7 +460,7 @@ Chi2Result DiscreteChi2Test(const std::function<int(Rng&)>& sample, const std::v
     total += probabilities[i];
   }
   for (uint64_t s = 0; s < opt.samples; ++s) {
-    Rng rng(opt.seed, 0, s);
+    Rng rng(opt.seed + SeedOffset(), 0, s);
     const int outcome = sample(rng);
     observed[outcome >= 0 && size_t(outcome) < k ? size_t(outcome) : invalid] += 1;
   }

@@ -48,7 +48,7 @@ std::vector<double> UniformEdges(double lo, double hi, int n);
 struct Chi2Options {
   std::string name = "chi2";
   uint64_t samples = 1'000'000;
-  uint64_t seed = 1;                 // sample i uses Rng(seed, 0, i)
+  uint64_t seed = 1;                 // sample i uses Rng(seed + offset, 0, i), see SeedOffset()
   double alpha = 0.01;               // per-test significance (pass SidakAlpha(...))
   double min_expected = 5.0;         // cells expecting fewer samples are pooled
   double integral_tolerance = 1e-3;  // |integral of pdf - 1| allowed
@@ -66,6 +66,10 @@ struct Chi2Result {
   bool passed = false;
   std::string report;  // one summary line; on failure also the worst cells
 };
+
+/// Added to every seed: the environment variable HAZE_CHI2_SEED_OFFSET, or 0.
+/// Re-running a suite with a few offsets shows its false-alarm rate.
+uint64_t SeedOffset();
 
 /// Core: Pearson test of observed counts against expected counts (same length,
 /// sum of expected == number of samples). Cells with expected 0 must be empty.

@@ -139,6 +139,10 @@ void TestDirections(const Shape& shape, const Vec3& ref, const std::string& name
       cos_radius = std::min(cos_radius, Dot(Normalize(v - ref), Normalize(center - ref)));
     }
   }
+  Chi2Options opt = Options(name, seed);
+  // 0.1 expected samples per cell is plenty, and the sphere's 1/sqrt
+  // singularity at its silhouette makes the 1e-9 default slow to reach.
+  opt.quadrature_eps = 1e-7;
   ExpectPass(SphereChi2Test(
       [&](Rng& rng) {
         Vec3 p, n;
@@ -146,7 +150,7 @@ void TestDirections(const Shape& shape, const Vec3& ref, const std::string& name
         return std::optional(Normalize(p - ref));
       },
       [&](const Vec3& wi) { return DirectionPdf(light, shape, ref, wi); }, BinsAround(ref, center, cos_radius),
-      Options(name, seed)));
+      opt));
 }
 
 TEST(LightChi2, RectangleDirections) { TestDirections(Rectangle(), kRectRef, "rectangle light", 801); }

@@ -246,6 +246,15 @@ TEST(Chi2Framework, RejectsUnnormalisedPdf) {
   EXPECT_NE(r.report.find("pdf integrates"), std::string::npos) << r.report;
 }
 
+TEST(Chi2Framework, RejectsNonFinitePdf) {
+  // A pdf producing NaN must fail the test, not stall the quadrature.
+  const Chi2Result r = IntervalChi2Test([](Rng& rng) { return std::optional(rng.Uniform()); },
+                                        [](double x) { return x < 0.5 ? 1.0 : std::sqrt(0.5 - x); },
+                                        UniformEdges(0, 1, 10), Options("NaN pdf", 13));
+  EXPECT_FALSE(r.passed);
+  EXPECT_NE(r.report.find("non-finite"), std::string::npos) << r.report;
+}
+
 TEST(Chi2Framework, RejectsWrongIntervalPdf) {
   // u^0.98 instead of u: a 2% distortion.
   const Chi2Result r = IntervalChi2Test([](Rng& rng) { return std::optional(std::pow(rng.Uniform(), 0.98)); },

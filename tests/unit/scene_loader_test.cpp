@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -366,6 +367,21 @@ TEST(SceneLoader, MeshPathsResolveAgainstTheSceneDirectory) {
   const fs::path scene_file = dir.Write("scene.json", text);
   const auto scene = LoadScene(scene_file.string());
   EXPECT_EQ(scene->shapes[0].triangles.size(), 12u);
+}
+
+// The complete example in the format reference must stay a valid scene.
+TEST(SceneLoader, DocumentationExampleLoads) {
+  std::ifstream in(fs::path(HAZE_SOURCE_DIR) / "docs" / "scene-format.md");
+  const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t example = doc.find("## Example");
+  ASSERT_NE(example, std::string::npos);
+  const size_t begin = doc.find("```json\n", example);
+  ASSERT_NE(begin, std::string::npos);
+  const size_t end = doc.find("```", begin + 8);
+  ASSERT_NE(end, std::string::npos);
+  const auto scene = ParseScene(json::parse(doc.substr(begin + 8, end - begin - 8)), "scene-format.md", ".");
+  EXPECT_EQ(scene->lights.size(), 2u);
+  EXPECT_LT(scene->shapes[2].TriangleNormal(0).y, -0.99);
 }
 
 TEST(SceneLoader, BoundingRadius) {
