@@ -11,7 +11,13 @@ std::vector<ParamSpec> CommonParams() {
   using T = ParamSpec::Type;
   return {
       {"min_order", T::kInt, "0", 0, 1e6, {}, "only paths with at least this many volume events contribute"},
-      {"max_order", T::kInt, "-1", -1, 1e6, {}, "only paths with at most this many volume events contribute (-1: any)"},
+      {"max_order",
+       T::kInt,
+       "-1",
+       -1,
+       1e6,
+       {},
+       "only paths with at most this many volume events contribute (-1: any)"},
   };
 }
 
@@ -107,7 +113,8 @@ static nlohmann::json ParseValue(const IntegratorEntry& entry, const ParamSpec& 
       } catch (const std::exception&) {
         throw std::invalid_argument(where);
       }
-      if (used != text.size() || !std::isfinite(v) || v < s.lo || v > s.hi) throw std::invalid_argument(where);
+      if (used != text.size() || !std::isfinite(v) || v < s.lo || v > s.hi)
+        throw std::invalid_argument(where);
       return v;
     }
     case ParamSpec::Type::kBool:
@@ -122,7 +129,8 @@ static nlohmann::json ParseValue(const IntegratorEntry& entry, const ParamSpec& 
   throw std::invalid_argument(where);
 }
 
-IntegratorParams ResolveParams(const IntegratorEntry& entry, const std::map<std::string, std::string>& overrides) {
+IntegratorParams ResolveParams(const IntegratorEntry& entry,
+                               const std::map<std::string, std::string>& overrides) {
   IntegratorParams params;
   for (const auto& s : entry.params) params.Set(s.name, ParseValue(entry, s, s.default_value));
   for (const auto& [key, text] : overrides) {

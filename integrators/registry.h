@@ -19,7 +19,7 @@ struct ParamSpec {
   enum class Type { kInt, kReal, kBool, kChoice };
   std::string name;
   Type type = Type::kReal;
-  std::string default_value;  // as typed on the command line
+  std::string default_value;       // as typed on the command line
   double lo = -1e300, hi = 1e300;  // inclusive range for numbers
   std::vector<std::string> choices;
   std::string doc;
@@ -46,7 +46,7 @@ using IntegratorFactory =
 struct IntegratorEntry {
   std::string name;
   std::string summary;
-  std::vector<ParamSpec> params;  // includes the common min_order / max_order
+  std::vector<ParamSpec> params;    // includes the common min_order / max_order
   std::vector<std::string> stages;  // pipeline nodes it uses, e.g. {"gather"}
   bool uses_ms_tables = false;
   IntegratorFactory factory;
@@ -57,7 +57,8 @@ const std::vector<IntegratorEntry>& IntegratorTable();
 const IntegratorEntry& FindIntegrator(const std::string& name);
 /// Applies "key=value" overrides to the defaults. Throws std::invalid_argument
 /// naming the parameter and the allowed ones, or the allowed range.
-IntegratorParams ResolveParams(const IntegratorEntry& entry, const std::map<std::string, std::string>& overrides);
+IntegratorParams ResolveParams(const IntegratorEntry& entry,
+                               const std::map<std::string, std::string>& overrides);
 /// Parameters shared by every integrator.
 std::vector<ParamSpec> CommonParams();
 /// Text for `haze list`.

@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <iostream>
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include "engine/film/image_io.h"
 #include "engine/scene/scene.h"
@@ -58,8 +58,10 @@ int main(int argc, char** argv) {
   render->add_option("scene", req.scene_path, "scene JSON file")->required()->check(CLI::ExistingFile);
   render->add_option("--integrator,-i", req.integrator, "job type (see `haze list`)")->capture_default_str();
   render->add_option("--set", sets, "integrator parameter key=value (repeatable)");
-  auto* spp_opt = render->add_option("--spp", spp, "samples per pixel (= passes)")->check(CLI::PositiveNumber);
-  auto* time_opt = render->add_option("--time", seconds, "render time budget in seconds")->check(CLI::PositiveNumber);
+  auto* spp_opt =
+      render->add_option("--spp", spp, "samples per pixel (= passes)")->check(CLI::PositiveNumber);
+  auto* time_opt =
+      render->add_option("--time", seconds, "render time budget in seconds")->check(CLI::PositiveNumber);
   spp_opt->excludes(time_opt);
   render->add_option("--seed", req.seed, "random seed")->capture_default_str();
   render->add_option("--threads,-t", req.threads, "worker threads (0: all cores)")->capture_default_str();
@@ -121,9 +123,10 @@ int main(int argc, char** argv) {
     if (*diff) {
       const auto a = haze::ReadExr(diff_a);
       const auto b = haze::ReadExr(diff_b);
-      const auto d = haze::CompareLayers(haze::FindLayer(a, diff_layer, diff_a), haze::FindLayer(b, diff_layer, diff_b));
-      std::printf("layer %s: MSE %.6g  relMSE %.6g  mean %.6g (image) %.6g (reference)\n", diff_layer.c_str(), d.mse,
-                  d.rel_mse, d.mean_a, d.mean_b);
+      const auto d =
+          haze::CompareLayers(haze::FindLayer(a, diff_layer, diff_a), haze::FindLayer(b, diff_layer, diff_b));
+      std::printf("layer %s: MSE %.6g  relMSE %.6g  mean %.6g (image) %.6g (reference)\n", diff_layer.c_str(),
+                  d.mse, d.rel_mse, d.mean_a, d.mean_b);
       return 0;
     }
   } catch (const std::exception& e) {

@@ -6,8 +6,8 @@
 namespace haze {
 
 struct ImageDiff {
-  double mse = 0;      // mean over pixels and channels of (a - b)^2
-  double rel_mse = 0;  // mean of (a - b)^2 / (b^2 + 1e-2), b the reference
+  double mse = 0;                 // mean over pixels and channels of (a - b)^2
+  double rel_mse = 0;             // mean of (a - b)^2 / (b^2 + 1e-2), b the reference
   double mean_a = 0, mean_b = 0;  // mean over pixels and channels
   int pixels = 0;
 };

@@ -132,7 +132,8 @@ RenderResult RunRender(const RenderRequest& req) {
   RenderResult result;
   result.stats = RunPipeline(*integrator, options, film, checkpoint, progress);
   bar.Finish(std::to_string(result.stats.passes) + " passes");
-  if (result.stats.cancelled) spdlog::warn("interrupted after {} passes; writing what is complete", film.passes());
+  if (result.stats.cancelled)
+    spdlog::warn("interrupted after {} passes; writing what is complete", film.passes());
 
   result.sidecar = MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled);
   WriteOutputs(req, film, result.sidecar);

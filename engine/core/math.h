@@ -29,9 +29,24 @@ struct Vec3 {
   constexpr Vec3 operator-() const { return {-x, -y, -z}; }
   constexpr Vec3 operator*(double s) const { return {x * s, y * s, z * s}; }
   constexpr Vec3 operator/(double s) const { return {x / s, y / s, z / s}; }
-  Vec3& operator+=(const Vec3& o) { x += o.x; y += o.y; z += o.z; return *this; }
-  Vec3& operator-=(const Vec3& o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
-  Vec3& operator*=(double s) { x *= s; y *= s; z *= s; return *this; }
+  Vec3& operator+=(const Vec3& o) {
+    x += o.x;
+    y += o.y;
+    z += o.z;
+    return *this;
+  }
+  Vec3& operator-=(const Vec3& o) {
+    x -= o.x;
+    y -= o.y;
+    z -= o.z;
+    return *this;
+  }
+  Vec3& operator*=(double s) {
+    x *= s;
+    y *= s;
+    z *= s;
+    return *this;
+  }
   constexpr bool operator==(const Vec3& o) const { return x == o.x && y == o.y && z == o.z; }
 };
 
@@ -49,9 +64,7 @@ inline Vec3 Min(const Vec3& a, const Vec3& b) {
 inline Vec3 Max(const Vec3& a, const Vec3& b) {
   return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
 }
-inline bool IsFinite(const Vec3& v) {
-  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-}
+inline bool IsFinite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 /// Mirror reflection of w about n (both pointing away from the surface).
 inline Vec3 Reflect(const Vec3& w, const Vec3& n) { return 2.0 * Dot(w, n) * n - w; }
 /// n flipped to the hemisphere of v.
@@ -73,8 +86,14 @@ inline double SafeAcos(double v) { return std::acos(Clamp(v, -1.0, 1.0)); }
 struct Bounds3 {
   Vec3 lo{kInf, kInf, kInf};
   Vec3 hi{-kInf, -kInf, -kInf};
-  void Extend(const Vec3& p) { lo = Min(lo, p); hi = Max(hi, p); }
-  void Extend(const Bounds3& b) { lo = Min(lo, b.lo); hi = Max(hi, b.hi); }
+  void Extend(const Vec3& p) {
+    lo = Min(lo, p);
+    hi = Max(hi, p);
+  }
+  void Extend(const Bounds3& b) {
+    lo = Min(lo, b.lo);
+    hi = Max(hi, b.hi);
+  }
   bool Empty() const { return lo.x > hi.x; }
   Vec3 Diagonal() const { return hi - lo; }
 };

@@ -22,10 +22,30 @@ struct RGB {
   constexpr RGB operator/(const RGB& o) const { return {r / o.r, g / o.g, b / o.b}; }
   constexpr RGB operator*(double s) const { return {r * s, g * s, b * s}; }
   constexpr RGB operator/(double s) const { return {r / s, g / s, b / s}; }
-  RGB& operator+=(const RGB& o) { r += o.r; g += o.g; b += o.b; return *this; }
-  RGB& operator*=(const RGB& o) { r *= o.r; g *= o.g; b *= o.b; return *this; }
-  RGB& operator*=(double s) { r *= s; g *= s; b *= s; return *this; }
-  RGB& operator/=(double s) { r /= s; g /= s; b /= s; return *this; }
+  RGB& operator+=(const RGB& o) {
+    r += o.r;
+    g += o.g;
+    b += o.b;
+    return *this;
+  }
+  RGB& operator*=(const RGB& o) {
+    r *= o.r;
+    g *= o.g;
+    b *= o.b;
+    return *this;
+  }
+  RGB& operator*=(double s) {
+    r *= s;
+    g *= s;
+    b *= s;
+    return *this;
+  }
+  RGB& operator/=(double s) {
+    r /= s;
+    g /= s;
+    b /= s;
+    return *this;
+  }
   constexpr bool operator==(const RGB& o) const { return r == o.r && g == o.g && b == o.b; }
 
   constexpr double MaxComponent() const { return std::max(r, std::max(g, b)); }

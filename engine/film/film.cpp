@@ -40,7 +40,8 @@ void Film::AddPass(const PassImage& pass) {
 }
 
 void Film::Merge(const Film& other) {
-  if (other.layout_.num_layers() != layout_.num_layers() || other.layout_.num_pixels() != layout_.num_pixels())
+  if (other.layout_.num_layers() != layout_.num_layers() ||
+      other.layout_.num_pixels() != layout_.num_pixels())
     throw std::invalid_argument("cannot merge films of different layouts");
   for (size_t i = 0; i < sum_.size(); ++i) {
     sum_[i] += other.sum_[i];

@@ -30,7 +30,8 @@ std::vector<Tile> MakeTiles(const FilmLayout& layout, int tile_size) {
   std::vector<Tile> tiles;
   for (int y = 0; y < layout.height(); y += tile_size)
     for (int x = 0; x < layout.width(); x += tile_size)
-      tiles.push_back({x, y, std::min(x + tile_size, layout.width()), std::min(y + tile_size, layout.height())});
+      tiles.push_back(
+          {x, y, std::min(x + tile_size, layout.width()), std::min(y + tile_size, layout.height())});
   return tiles;
 }
 
@@ -44,8 +45,8 @@ struct Slot {
 
 class Run {
  public:
-  Run(const Integrator& integrator, const PipelineOptions& options, Film& film, const CheckpointFn& checkpoint,
-      const ProgressFn& progress)
+  Run(const Integrator& integrator, const PipelineOptions& options, Film& film,
+      const CheckpointFn& checkpoint, const ProgressFn& progress)
       : integrator_(integrator),
         options_(options),
         film_(film),
@@ -81,7 +82,8 @@ class Run {
       Guard([&] { Gather(pass); });
       return pass;
     });
-    sequencer_node<int64_t> in_order(g, [this](const int64_t& pass) { return size_t(pass - options_.first_pass); });
+    sequencer_node<int64_t> in_order(
+        g, [this](const int64_t& pass) { return size_t(pass - options_.first_pass); });
     function_node<int64_t, continue_msg> accumulate(g, serial, [this](int64_t pass) {
       Guard([&] { Accumulate(pass); });
       return continue_msg();

@@ -21,8 +21,8 @@
 namespace haze {
 
 struct RenderBudget {
-  int64_t passes = 0;    // > 0: render exactly this many passes
-  double seconds = 0;    // > 0: start passes until this much render time is spent
+  int64_t passes = 0;  // > 0: render exactly this many passes
+  double seconds = 0;  // > 0: start passes until this much render time is spent
 };
 
 struct PipelineOptions {
@@ -30,7 +30,7 @@ struct PipelineOptions {
   int64_t first_pass = 0;  // global index of the first pass (shards)
   int tile_size = 16;
   int max_in_flight = 2;
-  double checkpoint_interval = 0;  // seconds of render time between checkpoints; 0: none
+  double checkpoint_interval = 0;             // seconds of render time between checkpoints; 0: none
   const std::atomic<bool>* cancel = nullptr;  // set asynchronously (Ctrl-C): stop starting passes
 };
 

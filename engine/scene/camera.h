@@ -11,13 +11,13 @@ struct Camera {
   enum class Type { kPerspective, kOrthographic };
   Type type = Type::kPerspective;
   Vec3 eye{0, 0, 5}, target{0, 0, 0}, up{0, 1, 0};
-  double fov_degrees = 40;    // perspective: full opening angle along fov_axis
+  double fov_degrees = 40;      // perspective: full opening angle along fov_axis
   bool fov_horizontal = false;  // false: fov is vertical
-  double ortho_width = 2;     // orthographic: horizontal extent of the view, scene units
+  double ortho_width = 2;       // orthographic: horizontal extent of the view, scene units
   int width = 256, height = 256;
 
   // Derived by Finalize().
-  Frame frame;           // n = view direction, s = right, t = up in image
+  Frame frame;                    // n = view direction, s = right, t = up in image
   double half_w = 0, half_h = 0;  // image plane half extents at distance 1 (or ortho half size)
 
   void Finalize();

@@ -26,7 +26,8 @@ std::vector<double> BuildTriangleCdf(const Shape& shape) {
   return cdf;
 }
 
-void SampleShapeArea(const Shape& shape, const std::vector<double>& triangle_cdf, Point2 u, Vec3* p, Vec3* n) {
+void SampleShapeArea(const Shape& shape, const std::vector<double>& triangle_cdf, Point2 u, Vec3* p,
+                     Vec3* n) {
   if (shape.type == ShapeType::kSphere) {
     const Vec3 d = SampleUniformSphere(u);
     *p = shape.center + d * shape.radius;

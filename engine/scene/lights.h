@@ -15,27 +15,27 @@ enum class LightType { kPoint, kSpot, kDirectional, kArea };
 
 struct Light {
   LightType type = LightType::kPoint;
-  Vec3 position;    // point, spot
-  Vec3 direction;   // spot axis / direction of travel for directional (unit)
-  RGB intensity;    // point, spot: W/sr
-  RGB irradiance;   // directional: W/m^2 on a plane normal to `direction`
+  Vec3 position;   // point, spot
+  Vec3 direction;  // spot axis / direction of travel for directional (unit)
+  RGB intensity;   // point, spot: W/sr
+  RGB irradiance;  // directional: W/m^2 on a plane normal to `direction`
   double cos_falloff_start = 1, cos_total_width = 0;  // spot
-  int shape = -1;   // area: index into Scene::shapes
-  std::vector<double> triangle_cdf;  // area meshes: normalised CDF over triangle areas
-  double area = 0;  // area lights
+  int shape = -1;                                     // area: index into Scene::shapes
+  std::vector<double> triangle_cdf;                   // area meshes: normalised CDF over triangle areas
+  double area = 0;                                    // area lights
 
   bool IsDelta() const { return type != LightType::kArea; }
 };
 
 /// What a light sends toward a reference point.
 struct LightSample {
-  Vec3 p;           // point on the light (for directional: far along -direction)
-  Vec3 n;           // light surface normal (area lights)
-  Vec3 wi;          // unit direction from the reference point toward the light
+  Vec3 p;                  // point on the light (for directional: far along -direction)
+  Vec3 n;                  // light surface normal (area lights)
+  Vec3 wi;                 // unit direction from the reference point toward the light
   double distance = kInf;  // to p; infinite for directional lights
-  RGB radiance;     // for area: emitted radiance L_e; for delta lights: the
-                    // incident radiance's delta weight (I / d^2, or E)
-  double pdf = 0;   // solid angle at the reference point; 1 for delta lights
+  RGB radiance;            // for area: emitted radiance L_e; for delta lights: the
+                           // incident radiance's delta weight (I / d^2, or E)
+  double pdf = 0;          // solid angle at the reference point; 1 for delta lights
   bool delta = false;
 };
 

@@ -63,8 +63,8 @@ inline std::optional<Vec3> Refract(const Vec3& w, const Vec3& n, double eta) {
 
 struct BsdfSample {
   Vec3 wi;
-  RGB weight;        // f * |cos(wi, n)| / pdf
-  double pdf = 0;    // solid angle; for specular lobes the discrete lobe probability
+  RGB weight;      // f * |cos(wi, n)| / pdf
+  double pdf = 0;  // solid angle; for specular lobes the discrete lobe probability
   bool specular = false;
   bool transmitted = false;  // wi is on the other side of the surface than wo
 };

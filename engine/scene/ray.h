@@ -14,8 +14,8 @@ struct Ray {
 
 struct SurfaceHit {
   double t = kInf;
-  Vec3 p;       // hit point, recomputed in double precision
-  Vec3 n;       // unit geometric normal as modelled: outward for closed shapes
+  Vec3 p;  // hit point, recomputed in double precision
+  Vec3 n;  // unit geometric normal as modelled: outward for closed shapes
   int shape = -1;
   int prim = -1;  // triangle index within the shape (0 for spheres)
 };

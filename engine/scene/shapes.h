@@ -16,12 +16,12 @@ enum class ShapeType { kSphere, kMesh };
 
 struct Shape {
   ShapeType type = ShapeType::kMesh;
-  std::string name;       // for messages; "shapes/3" when unnamed
-  int material = -1;      // index into Scene::materials
+  std::string name;          // for messages; "shapes/3" when unnamed
+  int material = -1;         // index into Scene::materials
   int interior_medium = -1;  // index into Scene::media; -1: the shape holds no medium
-  RGB emission;           // emitted radiance; non-black makes this shape an area light
-  bool emit_front = true;  // emits on the side the normal points to (else the back side)
-  bool closed = false;    // spheres always; meshes when every edge has two faces
+  RGB emission;              // emitted radiance; non-black makes this shape an area light
+  bool emit_front = true;    // emits on the side the normal points to (else the back side)
+  bool closed = false;       // spheres always; meshes when every edge has two faces
 
   // Sphere.
   Vec3 center;

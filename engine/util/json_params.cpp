@@ -107,8 +107,9 @@ nlohmann::json ReadJsonFile(const std::string& path) {
         ++col;
       }
     }
-    throw InputError(path, "", "invalid JSON at line " + std::to_string(line) + ", column " +
-                                   std::to_string(col) + ": " + e.what());
+    throw InputError(
+        path, "",
+        "invalid JSON at line " + std::to_string(line) + ", column " + std::to_string(col) + ": " + e.what());
   }
 }
 
@@ -123,7 +124,8 @@ std::string JsonTypeName(const nlohmann::json& v) {
 
 ParamView::ParamView(const nlohmann::json& object, std::string file, std::string pointer)
     : object_(object), file_(std::move(file)), pointer_(std::move(pointer)) {
-  if (!object_.is_object()) throw InputError(file_, pointer_, "expected an object, got " + JsonTypeName(object_));
+  if (!object_.is_object())
+    throw InputError(file_, pointer_, "expected an object, got " + JsonTypeName(object_));
 }
 
 void ParamView::Fail(const std::string& key, const std::string& what) const {
@@ -269,7 +271,8 @@ std::vector<ParamView> ParamView::ObjectArray(const std::string& key, bool requi
   }
   const nlohmann::json& v = Get(key);
   if (!v.is_array()) Fail(key, "expected an array of objects, got " + JsonTypeName(v));
-  for (size_t i = 0; i < v.size(); ++i) out.emplace_back(v[i], file_, PointerOf(key) + "/" + std::to_string(i));
+  for (size_t i = 0; i < v.size(); ++i)
+    out.emplace_back(v[i], file_, PointerOf(key) + "/" + std::to_string(i));
   return out;
 }
 

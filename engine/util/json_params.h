@@ -40,25 +40,25 @@ class ParamView {
   [[noreturn]] void Fail(const std::string& key, const std::string& what) const;
 
   bool Has(const std::string& key);
-  double Number(const std::string& key);                  // required
+  double Number(const std::string& key);  // required
   double Number(const std::string& key, double fallback);
   double NonNegative(const std::string& key, double fallback);
   double Positive(const std::string& key);
   double Positive(const std::string& key, double fallback);
   int Integer(const std::string& key, int fallback, int lo, int hi);
   bool Bool(const std::string& key, bool fallback);
-  std::string String(const std::string& key);             // required
+  std::string String(const std::string& key);  // required
   std::string String(const std::string& key, const std::string& fallback);
   /// A string that must be one of `allowed`.
   std::string Choice(const std::string& key, const std::vector<std::string>& allowed,
                      const std::string& fallback);
   std::string Choice(const std::string& key, const std::vector<std::string>& allowed);  // required
-  Vec3 Vector(const std::string& key);                    // required [x, y, z]
+  Vec3 Vector(const std::string& key);                                                  // required [x, y, z]
   Vec3 Vector(const std::string& key, const Vec3& fallback);
   /// RGB from a number (gray) or [r, g, b]; every component finite and >= 0.
   RGB Color(const std::string& key);
   RGB Color(const std::string& key, const RGB& fallback);
-  ParamView Object(const std::string& key);               // required object
+  ParamView Object(const std::string& key);  // required object
   /// A required array of objects.
   std::vector<ParamView> ObjectArray(const std::string& key);
   std::vector<ParamView> ObjectArray(const std::string& key, bool required);

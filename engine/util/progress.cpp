@@ -51,8 +51,8 @@ void ProgressBar::Update(double fraction, const std::string& detail) {
     std::fflush(stderr);
   } else {
     if (since_draw < 10) return;
-    spdlog::info("{}: {:.1f}% {} (elapsed {}, eta {})", label_, 100 * fraction, detail, FormatSeconds(elapsed),
-                 eta);
+    spdlog::info("{}: {:.1f}% {} (elapsed {}, eta {})", label_, 100 * fraction, detail,
+                 FormatSeconds(elapsed), eta);
   }
   last_draw_ = now;
 }

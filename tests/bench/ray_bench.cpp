@@ -44,7 +44,7 @@ Shape MakeUvSphereMesh(const Vec3& center, double radius, int rings, int segment
 
 // Room [0,2]^3 open at z = 0, walls facing inward, a ceiling light, a tall
 // box, an analytic sphere and a tessellated sphere.
-std::vector<Shape> CornellScene() {
+std::vector<Shape> CornellScene(bool analytic_sphere) {
   std::vector<Shape> shapes;
   shapes.push_back(MakeRectangle({1, 0, 1}, {0, 0, 2}, {2, 0, 0}));         // floor
   shapes.push_back(MakeRectangle({1, 2, 1}, {2, 0, 0}, {0, 0, 2}));         // ceiling
@@ -58,7 +58,7 @@ std::vector<Shape> CornellScene() {
   sphere.closed = true;
   sphere.center = {1.4, 0.4, 0.8};
   sphere.radius = 0.4;
-  shapes.push_back(sphere);
+  if (analytic_sphere) shapes.push_back(sphere);
   shapes.push_back(MakeUvSphereMesh({1.5, 1.3, 1.4}, 0.3, 24, 48));
   return shapes;
 }
@@ -79,9 +79,11 @@ std::vector<Ray> CameraRays() {
   return rays;
 }
 
-const std::vector<Shape>& Scene() {
-  static const std::vector<Shape> shapes = CornellScene();
-  return shapes;
+// Arg 1: the full scene; arg 0: triangles only, where both sides use the
+// same Embree geometry and the ratio is haze's wrapper cost alone.
+const std::vector<Shape>& Scene(bool analytic_sphere) {
+  static const std::vector<Shape> with = CornellScene(true), without = CornellScene(false);
+  return analytic_sphere ? with : without;
 }
 
 const std::vector<Ray>& Rays() {
@@ -94,14 +96,14 @@ const std::vector<Ray>& Rays() {
 // double user geometry haze uses), so this is the plain-Embree best case.
 class RawEmbreeScene {
  public:
-  RawEmbreeScene() {
+  explicit RawEmbreeScene(bool analytic_sphere) {
     device_ = rtcNewDevice(nullptr);
     if (device_ == nullptr) return;
     point_support_ = rtcGetDeviceProperty(device_, RTC_DEVICE_PROPERTY_POINT_GEOMETRY_SUPPORTED) != 0;
     scene_ = rtcNewScene(device_);
     rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
     rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
-    const std::vector<Shape>& shapes = Scene();
+    const std::vector<Shape>& shapes = Scene(analytic_sphere);
     for (size_t i = 0; i < shapes.size(); ++i) {
       const Shape& s = shapes[i];
       RTCGeometry g;
@@ -150,7 +152,8 @@ class RawEmbreeScene {
 };
 
 void BM_RawEmbreeIntersect(benchmark::State& state) {
-  static const RawEmbreeScene raw;
+  static const RawEmbreeScene with(true), without(false);
+  const RawEmbreeScene& raw = state.range(0) ? with : without;
   if (!raw.ok()) {
     state.SkipWithError("embree device or point geometry unavailable");
     return;
@@ -193,10 +196,11 @@ void BM_RawEmbreeIntersect(benchmark::State& state) {
   state.counters["hit_fraction"] =
       static_cast<double>(hits) / (static_cast<double>(state.iterations()) * kRayCount);
 }
-BENCHMARK(BM_RawEmbreeIntersect)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RawEmbreeIntersect)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 void BM_HazeAccelIntersect(benchmark::State& state) {
-  static const Accel accel(Scene());
+  static const Accel with(Scene(true)), without(Scene(false));
+  const Accel& accel = state.range(0) ? with : without;
   const std::vector<Ray>& rays = Rays();
   int64_t hits = 0;
   for (auto _ : state) {
@@ -210,7 +214,7 @@ void BM_HazeAccelIntersect(benchmark::State& state) {
   state.counters["hit_fraction"] =
       static_cast<double>(hits) / (static_cast<double>(state.iterations()) * kRayCount);
 }
-BENCHMARK(BM_HazeAccelIntersect)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HazeAccelIntersect)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace haze

@@ -13,7 +13,8 @@
 namespace {
 
 void BM_VolPathSamples(benchmark::State& state, const std::string& scene_name) {
-  const auto scene = haze::LoadScene(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/" + scene_name + ".json");
+  const auto scene =
+      haze::LoadScene(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/" + scene_name + ".json");
   const haze::IntegratorEntry& entry = haze::FindIntegrator("volpath");
   const haze::IntegratorParams params = haze::ResolveParams(entry, {});
   haze::RenderSettings settings;

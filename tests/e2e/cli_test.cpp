@@ -39,9 +39,8 @@ CommandResult RunHaze(const std::string& args) {
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("haze_cli_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("haze_cli_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -50,14 +49,19 @@ class CliTest : public ::testing::Test {
   std::string Scene(const std::string& name) const {
     return std::string(HAZE_SOURCE_DIR) + "/configs/scenes/" + name + ".json";
   }
-  void WriteFile(const std::string& name, const std::string& text) const { std::ofstream(Path(name)) << text; }
-  size_t FileCount() const { return size_t(std::distance(fs::directory_iterator(dir_), fs::directory_iterator())); }
+  void WriteFile(const std::string& name, const std::string& text) const {
+    std::ofstream(Path(name)) << text;
+  }
+  size_t FileCount() const {
+    return size_t(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()));
+  }
 
   fs::path dir_;
 };
 
 TEST_F(CliTest, RenderWritesExrSidecarAndPreview) {
-  const auto r = RunHaze("render " + Scene("translucent_sphere") + " --spp 2 --seed 3 -q -o " + Path("out.exr"));
+  const auto r =
+      RunHaze("render " + Scene("translucent_sphere") + " --spp 2 --seed 3 -q -o " + Path("out.exr"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   ASSERT_TRUE(fs::exists(Path("out.exr")));
   ASSERT_TRUE(fs::exists(Path("out.json")));
@@ -84,8 +88,8 @@ TEST_F(CliTest, RenderWritesExrSidecarAndPreview) {
 }
 
 TEST_F(CliTest, OrderLayersOption) {
-  const auto r = RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q --order-layers 5 -o " +
-                         Path("out.exr"));
+  const auto r =
+      RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q --order-layers 5 -o " + Path("out.exr"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const haze::ImageFile image = haze::ReadExr(Path("out.exr"));
   bool found = false;
@@ -106,10 +110,12 @@ TEST_F(CliTest, BadSceneFailsBeforeAnyOutput) {
 }
 
 TEST_F(CliTest, FailedJobKeepsEarlierResults) {
-  ASSERT_EQ(RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q -o " + Path("out.exr")).exit_code, 0);
+  ASSERT_EQ(RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q -o " + Path("out.exr")).exit_code,
+            0);
   const auto before = fs::last_write_time(Path("out.exr"));
   const auto size = fs::file_size(Path("out.exr"));
-  const auto r = RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q --set bogus=1 -o " + Path("out.exr"));
+  const auto r =
+      RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q --set bogus=1 -o " + Path("out.exr"));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("bogus"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("max_depth"), std::string::npos) << "lists the allowed parameters: " << r.output;
@@ -118,7 +124,8 @@ TEST_F(CliTest, FailedJobKeepsEarlierResults) {
 }
 
 TEST_F(CliTest, ParameterRangeAndBudgetErrors) {
-  auto r = RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q --set max_depth=-5 -o " + Path("o.exr"));
+  auto r =
+      RunHaze("render " + Scene("translucent_sphere") + " --spp 1 -q --set max_depth=-5 -o " + Path("o.exr"));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("max_depth"), std::string::npos) << r.output;
   r = RunHaze("render " + Scene("translucent_sphere") + " -q -o " + Path("o.exr"));
@@ -144,8 +151,12 @@ TEST_F(CliTest, ListValidateDiff) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("line 2"), std::string::npos) << r.output;
 
-  ASSERT_EQ(RunHaze("render " + Scene("translucent_sphere") + " --spp 2 -q --seed 1 -o " + Path("a.exr")).exit_code, 0);
-  ASSERT_EQ(RunHaze("render " + Scene("translucent_sphere") + " --spp 2 -q --seed 2 -o " + Path("b.exr")).exit_code, 0);
+  ASSERT_EQ(
+      RunHaze("render " + Scene("translucent_sphere") + " --spp 2 -q --seed 1 -o " + Path("a.exr")).exit_code,
+      0);
+  ASSERT_EQ(
+      RunHaze("render " + Scene("translucent_sphere") + " --spp 2 -q --seed 2 -o " + Path("b.exr")).exit_code,
+      0);
   r = RunHaze("diff " + Path("a.exr") + " " + Path("b.exr"));
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("MSE"), std::string::npos);

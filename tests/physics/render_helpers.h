@@ -44,7 +44,8 @@ inline Rendered Render(const std::string& scene_json, const std::string& integra
   options.budget.passes = passes;
   std::unique_ptr<tbb::global_control> limit;
   if (threads > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+    limit =
+        std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
   RunPipeline(*integ, options, r.film);
   return r;
 }

@@ -39,7 +39,8 @@ TEST(VolPathFurnace, ClosedDiffuseEnclosure) {
 TEST(VolPathFurnace, FilledWithScatteringMedium) {
   const double a = 0.5;
   const Rendered r = Render(FurnaceScene(a, "fog"), "volpath", 2048);
-  for (int c = 0; c < 3; ++c) ExpectAgrees(ImageMean(r.film, kColorLayer, c), 1.0 / (1.0 - a), "medium furnace");
+  for (int c = 0; c < 3; ++c)
+    ExpectAgrees(ImageMean(r.film, kColorLayer, c), 1.0 / (1.0 - a), "medium furnace");
   // Volume events happen (the layers are populated) and all layers add up.
   EXPECT_GT(ImageMean(r.film, r.film.layout().OrderLayer(3), 0).mean, 0.05);
 }
@@ -66,8 +67,8 @@ TEST(VolPathTransmission, ChromaticAbsorbingSlab) {
   const Rendered r = Render(scene, "volpath", 256);
   const double sigma[3] = {0.5, 1.0, 2.0};
   for (int c = 0; c < 3; ++c)
-    ExpectAgrees(ImageMean(r.film, kColorLayer, c), std::exp(-sigma[c]), "Beer-Lambert channel " + std::to_string(c),
-                 4.0, 0.03);
+    ExpectAgrees(ImageMean(r.film, kColorLayer, c), std::exp(-sigma[c]),
+                 "Beer-Lambert channel " + std::to_string(c), 4.0, 0.03);
   // No volume event is possible without scattering: everything is order 0.
   EXPECT_EQ(ImageMean(r.film, r.film.layout().OrderLayer(1), 0).mean, 0.0);
 }
@@ -83,7 +84,8 @@ std::string SlabScene(double view_angle_deg, bool from_below) {
   const double ex = 5 * std::sin(th), ey = sy * 5 * std::cos(th);
   return R"({
     "description": "thin slab, single scattering",
-    "camera": {"type": "orthographic", "eye": [)" + std::to_string(ex) + ", " + std::to_string(ey) +
+    "camera": {"type": "orthographic", "eye": [)" +
+         std::to_string(ex) + ", " + std::to_string(ey) +
          R"(, 0], "target": [0, 0, 0], "up": [0, 0, 1], "extent": 0.5, "resolution": [8, 8]},
     "media": [{"name": "haze", "sigma_a": 0.3, "sigma_s": 0.7, "g": 0.4}],
     "materials": [{"name": "boundary", "type": "null"}],
@@ -98,7 +100,8 @@ TEST(VolPathSingleScattering, SlabReflectionAndTransmission) {
   for (bool below : {false, true}) {
     const double angle = 35.0;
     const double mu = std::cos(angle * kPi / 180.0);
-    const Rendered r = Render(SlabScene(angle, below), "volpath", 512, {{"min_order", "1"}, {"max_order", "1"}});
+    const Rendered r =
+        Render(SlabScene(angle, below), "volpath", 512, {{"min_order", "1"}, {"max_order", "1"}});
     // Light travels along -y; the camera ray's reverse direction points to the camera.
     const double th = angle * kPi / 180.0;
     const Vec3 to_camera = Normalize(Vec3(std::sin(th), below ? -std::cos(th) : std::cos(th), 0));
@@ -123,7 +126,8 @@ TEST(VolPathRefraction, RadianceScalesWithEtaSquared) {
     const std::string eye = inside ? "[0, 0, 0.2]" : "[0, 0, 2.5]";
     const std::string scene = R"({
       "description": "glass sphere in a unit-radiance enclosure",
-      "camera": {"eye": )" + eye + R"(, "target": [0.1, 0.05, -3], "fov": 60, "resolution": [8, 8]},
+      "camera": {"eye": )" + eye +
+                              R"(, "target": [0.1, 0.05, -3], "fov": 60, "resolution": [8, 8]},
       "materials": [{"name": "glass", "type": "dielectric", "ior": 1.5},
                     {"name": "wall", "type": "diffuse", "reflectance": 0}],
       "shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "glass"},
@@ -131,8 +135,8 @@ TEST(VolPathRefraction, RadianceScalesWithEtaSquared) {
                   "emission": 1, "emission_side": "back"}]
     })";
     const Rendered r = Render(scene, "volpath", 64);
-    ExpectAgrees(ImageMean(r.film, kColorLayer, 0), inside ? 2.25 : 1.0, inside ? "inside glass" : "outside glass",
-                 4.0, 0.02);
+    ExpectAgrees(ImageMean(r.film, kColorLayer, 0), inside ? 2.25 : 1.0,
+                 inside ? "inside glass" : "outside glass", 4.0, 0.02);
   }
 }
 

@@ -118,10 +118,10 @@ std::string Name(const DielectricCase& c) {
 constexpr double kBrewster15 = 56.309932474020215;  // atan(1.5) in degrees
 // Critical angles: 41.81 deg inside ior 1.5; 48.75 deg outside ior 1/1.33.
 const DielectricCase kDielectricCases[] = {
-    {1.5, false, 0.0},          {1.5, false, 30.0},        {1.5, false, kBrewster15}, {1.5, false, 80.0},
-    {1.5, true, 20.0},          {1.5, true, 41.0},         {1.5, true, 60.0},  // total internal reflection
-    {1.0 / 1.33, false, 30.0},  {1.0 / 1.33, false, 60.0},  // total internal reflection
-    {1.0 / 1.33, true, 30.0},   {1.0 / 1.33, true, 80.0},
+    {1.5, false, 0.0},         {1.5, false, 30.0},        {1.5, false, kBrewster15}, {1.5, false, 80.0},
+    {1.5, true, 20.0},         {1.5, true, 41.0},         {1.5, true, 60.0},  // total internal reflection
+    {1.0 / 1.33, false, 30.0}, {1.0 / 1.33, false, 60.0},                     // total internal reflection
+    {1.0 / 1.33, true, 30.0},  {1.0 / 1.33, true, 80.0},
 };
 static_assert(std::size(kDielectricCases) + 2 == kNumTests);
 
@@ -178,7 +178,8 @@ TEST_P(DielectricChi2, LobesGeometryAndWeights) {
     }
     err.pdf = std::max(err.pdf, std::abs(s->pdf - (1.0 - fr)));
     for (int k = 0; k < 3; ++k) {
-      err.weight = std::max({err.weight, std::abs(s->weight[k] - 1.0 / (eta * eta)), std::abs(si->weight[k] - 1.0)});
+      err.weight =
+          std::max({err.weight, std::abs(s->weight[k] - 1.0 / (eta * eta)), std::abs(si->weight[k] - 1.0)});
     }
     return 1;
   };

@@ -51,13 +51,8 @@ double GammaQContinuedFraction(double a, double x) {
   return GammaPrefactor(a, x) * h;
 }
 
-// Evaluations one AdaptiveSimpson call may spend: a jump or an integrable
-// singularity costs ~4 per level, so this only stops integrands that are
-// rough everywhere (which would otherwise take 2^max_depth evaluations).
-constexpr int64_t kSimpsonBudget = 200000;
-
-double SimpsonRecurse(const std::function<double(double)>& f, double a, double b, double fa, double fm, double fb,
-                      double whole, double eps, int depth, int max_depth, int64_t* budget) {
+double SimpsonRecurse(const std::function<double(double)>& f, double a, double b, double fa, double fm,
+                      double fb, double whole, double eps, int depth, int max_depth, int64_t* budget) {
   const double m = 0.5 * (a + b);
   const double lm = 0.5 * (a + m), rm = 0.5 * (m + b);
   const double flm = f(lm), frm = f(rm);
@@ -87,10 +82,15 @@ struct CheckedPdf {
   }
 };
 
-void ReportBadPdf(uint64_t bad, Chi2Result* r) {
-  if (bad == 0) return;
-  r->passed = false;
-  r->report += "FAIL: the pdf returned " + std::to_string(bad) + " negative or non-finite values\n";
+void ReportBadPdf(uint64_t bad, int64_t budget_left, Chi2Result* r) {
+  if (bad > 0) {
+    r->passed = false;
+    r->report += "FAIL: the pdf returned " + std::to_string(bad) + " negative or non-finite values\n";
+  }
+  if (budget_left <= 0) {
+    r->passed = false;
+    r->report += "FAIL: quadrature budget exhausted: the pdf is too rough to integrate (or not integrable)\n";
+  }
 }
 
 std::string Format(const char* fmt, double a, double b, double c = 0, double d = 0) {
@@ -162,18 +162,20 @@ double SidakAlpha(int num_tests, double alpha) {
 }
 
 double AdaptiveSimpson(const std::function<double(double)>& f, double a, double b, double eps, int min_depth,
-                       int max_depth) {
+                       int max_depth, int64_t* budget) {
+  int64_t local_budget = std::numeric_limits<int64_t>::max();
+  if (budget == nullptr) budget = &local_budget;
   if (a == b) return 0;
   const int panels = 1 << std::max(0, min_depth);
   const double h = (b - a) / panels;
   double sum = 0, x0 = a, f0 = f(a);
-  int64_t budget = kSimpsonBudget;
   for (int i = 0; i < panels; ++i) {
     const double x1 = i + 1 == panels ? b : a + (i + 1) * h;
     const double xm = 0.5 * (x0 + x1);
     const double fm = f(xm), f1 = f(x1);
     const double whole = (x1 - x0) / 6.0 * (f0 + 4.0 * fm + f1);
-    sum += SimpsonRecurse(f, x0, x1, f0, fm, f1, whole, eps / panels, 0, max_depth, &budget);
+    sum += SimpsonRecurse(f, x0, x1, f0, fm, f1, whole, eps / panels, 0, max_depth, budget);
+    *budget -= 2;
     x0 = x1;
     f0 = f1;
   }
@@ -225,11 +227,13 @@ Chi2Result Chi2FromCounts(const std::vector<double>& observed, const std::vector
   }
   r.statistic = stat;
   r.dof = cells - 1;
-  r.p_value = impossible > 0 ? 0.0 : Chi2Survival(stat, r.dof);
+  // A single occupied cell leaves nothing to test (e.g. total internal reflection).
+  r.p_value = impossible > 0 ? 0.0 : (r.dof > 0 ? Chi2Survival(stat, r.dof) : 1.0);
   r.passed = impossible == 0 && r.p_value >= opt.alpha;
 
   char buf[256];
-  std::snprintf(buf, sizeof(buf), "[chi2] %s: chi2 = %.2f, dof = %d (%d cells pooled), p = %.4g, alpha = %.3g",
+  std::snprintf(buf, sizeof(buf),
+                "[chi2] %s: chi2 = %.2f, dof = %d (%d cells pooled), p = %.4g, alpha = %.3g",
                 opt.name.c_str(), r.statistic, r.dof, pool_cells, r.p_value, r.alpha);
   r.report = std::string(buf) + "\n";
   if (impossible > 0) {
@@ -288,6 +292,7 @@ Chi2Result SphereChi2Test(const DirectionSampler& sample, const DirectionPdf& pd
   double integral = 0;
   const double dphi = kTwoPi / np;
   CheckedPdf<const Vec3&> checked{pdf};
+  int64_t budget = opt.quadrature_budget;
   for (int ti = 0; ti < nt; ++ti) {
     for (int pi = 0; pi < np; ++pi) {
       const double c0 = edges[size_t(ti)], c1 = edges[size_t(ti) + 1];
@@ -298,9 +303,9 @@ Chi2Result SphereChi2Test(const DirectionSampler& sample, const DirectionPdf& pd
           const double s = SafeSqrt(1.0 - c * c);
           return checked(bins.frame.ToWorld({s * cp, s * sp, c}));
         };
-        return AdaptiveSimpson(f, c0, c1, 0.1 * opt.quadrature_eps / (p1 - p0));
+        return AdaptiveSimpson(f, c0, c1, 0.1 * opt.quadrature_eps / (p1 - p0), 3, 30, &budget);
       };
-      const double mass = AdaptiveSimpson(over_cos, p0, p1, opt.quadrature_eps);
+      const double mass = AdaptiveSimpson(over_cos, p0, p1, opt.quadrature_eps, 3, 30, &budget);
       integral += mass;
       expected[size_t(ti) * size_t(np) + size_t(pi)] = mass * double(opt.samples);
     }
@@ -309,16 +314,17 @@ Chi2Result SphereChi2Test(const DirectionSampler& sample, const DirectionPdf& pd
   const auto label = [&](size_t i) {
     if (i == invalid) return std::string("invalid direction (nullopt / non-unit)");
     const size_t ti = i / size_t(np), pi = i % size_t(np);
-    return Format("cos theta [%.4f, %.4f], phi [%.3f, %.3f]", edges[ti], edges[ti + 1], pi * dphi, (pi + 1) * dphi);
+    return Format("cos theta [%.4f, %.4f], phi [%.3f, %.3f]", edges[ti], edges[ti + 1], pi * dphi,
+                  (pi + 1) * dphi);
   };
   Chi2Result r = Chi2FromCounts(observed, expected, label, opt);
   r.invalid = uint64_t(observed[invalid]);
   CheckIntegral(integral, opt, &r);
-  ReportBadPdf(checked.bad, &r);
+  ReportBadPdf(checked.bad, budget, &r);
   const Frame& fr = bins.frame;
-  const double skew = std::max({std::abs(Dot(fr.s, fr.t)), std::abs(Dot(fr.s, fr.n)), std::abs(Dot(fr.t, fr.n)),
-                                std::abs(LengthSquared(fr.s) - 1), std::abs(LengthSquared(fr.t) - 1),
-                                std::abs(LengthSquared(fr.n) - 1)});
+  const double skew = std::max({std::abs(Dot(fr.s, fr.t)), std::abs(Dot(fr.s, fr.n)),
+                                std::abs(Dot(fr.t, fr.n)), std::abs(LengthSquared(fr.s) - 1),
+                                std::abs(LengthSquared(fr.t) - 1), std::abs(LengthSquared(fr.n) - 1)});
   if (!(skew < 1e-9)) {  // the cells would not tile the sphere
     r.passed = false;
     r.report += "FAIL: the binning frame is not orthonormal\n";
@@ -343,9 +349,10 @@ Chi2Result IntervalChi2Test(const std::function<std::optional<double>(Rng&)>& sa
   }
   double integral = 0;
   CheckedPdf<double> checked{pdf};
+  int64_t budget = opt.quadrature_budget;
   const std::function<double(double)> f = [&](double x) { return checked(x); };
   for (size_t k = 0; k < cells; ++k) {
-    const double mass = AdaptiveSimpson(f, edges[k], edges[k + 1], opt.quadrature_eps);
+    const double mass = AdaptiveSimpson(f, edges[k], edges[k + 1], opt.quadrature_eps, 3, 30, &budget);
     integral += mass;
     expected[k] = mass * double(opt.samples);
   }
@@ -356,7 +363,7 @@ Chi2Result IntervalChi2Test(const std::function<std::optional<double>(Rng&)>& sa
   Chi2Result r = Chi2FromCounts(observed, expected, label, opt);
   r.invalid = uint64_t(observed[invalid]);
   CheckIntegral(integral, opt, &r);
-  ReportBadPdf(checked.bad, &r);
+  ReportBadPdf(checked.bad, budget, &r);
   return r;
 }
 
@@ -377,14 +384,18 @@ Chi2Result Grid2DChi2Test(const std::function<std::optional<Point2>(Rng&)>& samp
   }
   double integral = 0;
   CheckedPdf<Point2> checked{pdf};
+  int64_t budget = opt.quadrature_budget;
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const double x0 = ex[size_t(i)], x1 = ex[size_t(i) + 1], y0 = ey[size_t(j)], y1 = ey[size_t(j) + 1];
       const auto over_y = [&](double x) {
-        return AdaptiveSimpson([&](double y) { return checked({x, y}); }, y0, y1,
-                               0.1 * opt.quadrature_eps / (x1 - x0));
+        return AdaptiveSimpson(
+            [&](double y) {
+              return checked({x, y});
+            },
+            y0, y1, 0.1 * opt.quadrature_eps / (x1 - x0), 3, 30, &budget);
       };
-      const double mass = AdaptiveSimpson(over_y, x0, x1, opt.quadrature_eps);
+      const double mass = AdaptiveSimpson(over_y, x0, x1, opt.quadrature_eps, 3, 30, &budget);
       integral += mass;
       expected[size_t(j) * size_t(nx) + size_t(i)] = mass * double(opt.samples);
     }
@@ -397,7 +408,7 @@ Chi2Result Grid2DChi2Test(const std::function<std::optional<Point2>(Rng&)>& samp
   Chi2Result r = Chi2FromCounts(observed, expected, label, opt);
   r.invalid = uint64_t(observed[invalid]);
   CheckIntegral(integral, opt, &r);
-  ReportBadPdf(checked.bad, &r);
+  ReportBadPdf(checked.bad, budget, &r);
   return r;
 }
 
@@ -442,8 +453,8 @@ Chi2Result BarycentricChi2Test(const std::function<std::optional<Point2>(Rng&)>&
   const auto label = [&](size_t k) {
     if (k == invalid) return std::string("invalid / outside the triangle");
     const auto [i, j] = cell_ij[k];
-    return Format("b0 [%.3f, %.3f], b1 [%.3f, %.3f]", double(i) / grid, double(i + 1) / grid, double(j) / grid,
-                  double(j + 1) / grid);
+    return Format("b0 [%.3f, %.3f], b1 [%.3f, %.3f]", double(i) / grid, double(i + 1) / grid,
+                  double(j) / grid, double(j + 1) / grid);
   };
   Chi2Result r = Chi2FromCounts(observed, expected, label, opt);
   r.invalid = uint64_t(observed[invalid]);

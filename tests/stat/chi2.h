@@ -36,9 +36,10 @@ double SidakAlpha(int num_tests, double alpha = 0.01);
 // ---- Quadrature -------------------------------------------------------------
 
 /// Adaptive Simpson on [a, b] to absolute tolerance eps. The interval is first
-/// split into 2^min_depth panels so narrow peaks are not stepped over.
+/// split into 2^min_depth panels so narrow peaks are not stepped over. When
+/// *budget (evaluations, shared by nested calls) runs out, refinement stops.
 double AdaptiveSimpson(const std::function<double(double)>& f, double a, double b, double eps,
-                       int min_depth = 3, int max_depth = 30);
+                       int min_depth = 3, int max_depth = 30, int64_t* budget = nullptr);
 
 /// n + 1 equally spaced edges from lo to hi.
 std::vector<double> UniformEdges(double lo, double hi, int n);
@@ -53,7 +54,10 @@ struct Chi2Options {
   double min_expected = 5.0;         // cells expecting fewer samples are pooled
   double integral_tolerance = 1e-3;  // |integral of pdf - 1| allowed
   double quadrature_eps = 1e-9;      // absolute, per cell
-  int worst_cells = 12;              // rows of the failure table
+  // pdf evaluations one test may spend: the tests here need <= 5e6; a pdf
+  // that is not integrable would otherwise keep the quadrature busy for hours.
+  int64_t quadrature_budget = 100'000'000;
+  int worst_cells = 12;  // rows of the failure table
 };
 
 struct Chi2Result {

@@ -92,7 +92,8 @@ std::vector<Hit> IntersectAll(const Shape& shape, const Vec3& o, const Vec3& d) 
   }
   for (size_t k = 0; k < shape.triangles.size(); ++k) {  // Moller-Trumbore
     const auto& tri = shape.triangles[k];
-    const Vec3 p0 = shape.positions[tri[0]], e1 = shape.positions[tri[1]] - p0, e2 = shape.positions[tri[2]] - p0;
+    const Vec3 p0 = shape.positions[tri[0]], e1 = shape.positions[tri[1]] - p0,
+               e2 = shape.positions[tri[2]] - p0;
     const Vec3 q = Cross(d, e2);
     const double det = Dot(e1, q);
     if (det == 0) continue;
@@ -149,13 +150,15 @@ void TestDirections(const Shape& shape, const Vec3& ref, const std::string& name
         SampleShapeArea(shape, light.triangle_cdf, NextPoint2(rng), &p, &n);
         return std::optional(Normalize(p - ref));
       },
-      [&](const Vec3& wi) { return DirectionPdf(light, shape, ref, wi); }, BinsAround(ref, center, cos_radius),
-      opt));
+      [&](const Vec3& wi) { return DirectionPdf(light, shape, ref, wi); },
+      BinsAround(ref, center, cos_radius), opt));
 }
 
 TEST(LightChi2, RectangleDirections) { TestDirections(Rectangle(), kRectRef, "rectangle light", 801); }
 TEST(LightChi2, BoxDirections) { TestDirections(Box(), {0, 0, 0}, "box light (two hits per ray)", 802); }
-TEST(LightChi2, SphereDirections) { TestDirections(Sphere(), {0, 0, 0}, "sphere light (two hits per ray)", 803); }
+TEST(LightChi2, SphereDirections) {
+  TestDirections(Sphere(), {0, 0, 0}, "sphere light (two hits per ray)", 803);
+}
 
 // ---- Triangle choice and placement on a mesh ------------------------------------
 

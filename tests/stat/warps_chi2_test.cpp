@@ -73,9 +73,10 @@ void TestCone(double cos_max, double guard, uint64_t seed) {
   bins.cos_edges = {-1.0, guard};
   for (double c : UniformEdges(cos_max, 1.0, 10)) bins.cos_edges.push_back(c);
   const double pdf_in = UniformConePdf(cos_max);
-  ExpectPass(SphereChi2Test([=](Rng& rng) { return std::optional(SampleUniformCone(NextPoint2(rng), cos_max)); },
-                            [=](const Vec3& w) { return w.z >= cos_max ? pdf_in : 0.0; }, bins,
-                            Options("UniformCone(" + Str(cos_max) + ")", seed)));
+  ExpectPass(
+      SphereChi2Test([=](Rng& rng) { return std::optional(SampleUniformCone(NextPoint2(rng), cos_max)); },
+                     [=](const Vec3& w) { return w.z >= cos_max ? pdf_in : 0.0; }, bins,
+                     Options("UniformCone(" + Str(cos_max) + ")", seed)));
 }
 
 TEST(WarpsChi2, UniformConeWide) { TestCone(0.3, 0.2, 103); }
@@ -106,14 +107,15 @@ void TestPeakedHg(double g, uint64_t seed) {
   // so in the world frame 88% of the mass lands in two or three of the 200
   // cells and a wrong peak shape would go unseen. Binning around the lobe
   // axis with cos edges refining geometrically toward it down to 2e-4 puts
-  // ~6 cells across the peak and >= 1000 expected samples in every cell; the
+  // ~6 bands across the peak and >= 700 expected samples in every cell; the
   // phi slices then test the rotation about the axis (Frame(dir)).
   SphereBins bins;
   bins.frame = Frame(g > 0 ? kDir : -kDir);
   bins.cos_edges = PeakEdges(16, 2e-4);
-  ExpectPass(SphereChi2Test([=](Rng& rng) { return std::optional(SampleHenyeyGreenstein(kDir, g, NextPoint2(rng))); },
-                            [=](const Vec3& w) { return HenyeyGreenstein(Dot(kDir, w), g); }, bins,
-                            Options("HG lobe frame g=" + Str(g), seed)));
+  ExpectPass(SphereChi2Test(
+      [=](Rng& rng) { return std::optional(SampleHenyeyGreenstein(kDir, g, NextPoint2(rng))); },
+      [=](const Vec3& w) { return HenyeyGreenstein(Dot(kDir, w), g); }, bins,
+      Options("HG lobe frame g=" + Str(g), seed)));
 }
 
 TEST(WarpsChi2, HenyeyGreensteinPeakForward) { TestPeakedHg(0.9, 301); }
@@ -121,9 +123,10 @@ TEST(WarpsChi2, HenyeyGreensteinPeakBackward) { TestPeakedHg(-0.9, 302); }
 
 void TestHgCos(double g, uint64_t seed) {
   // The scalar inversion alone, over [-1, 1]: the density of cos theta is 2 pi HG.
-  ExpectPass(IntervalChi2Test([=](Rng& rng) { return std::optional(SampleHenyeyGreensteinCos(rng.Uniform(), g)); },
-                              [=](double c) { return 2.0 * kPi * HenyeyGreenstein(c, g); }, UniformEdges(-1, 1, 50),
-                              Options("HG cos g=" + Str(g), seed)));
+  ExpectPass(
+      IntervalChi2Test([=](Rng& rng) { return std::optional(SampleHenyeyGreensteinCos(rng.Uniform(), g)); },
+                       [=](double c) { return 2.0 * kPi * HenyeyGreenstein(c, g); }, UniformEdges(-1, 1, 50),
+                       Options("HG cos g=" + Str(g), seed)));
 }
 
 TEST(WarpsChi2, HenyeyGreensteinCos) {
@@ -135,16 +138,17 @@ TEST(WarpsChi2, HenyeyGreensteinCos) {
 // ---- Planar warps --------------------------------------------------------------
 
 TEST(WarpsChi2, UniformTriangle) {
-  ExpectPass(BarycentricChi2Test([](Rng& rng) { return std::optional(SampleUniformTriangle(NextPoint2(rng))); }, 20,
-                                 Options("UniformTriangle", 501)));
+  ExpectPass(
+      BarycentricChi2Test([](Rng& rng) { return std::optional(SampleUniformTriangle(NextPoint2(rng))); }, 20,
+                          Options("UniformTriangle", 501)));
 }
 
 TEST(WarpsChi2, ConcentricDisk) {
   // A Cartesian grid (not polar cells) so that each octant of the square to
   // disk map is checked; cells cut by the rim get their exact share.
   ExpectPass(Grid2DChi2Test([](Rng& rng) { return std::optional(SampleConcentricDisk(NextPoint2(rng))); },
-                            [](Point2 p) { return p.x * p.x + p.y * p.y <= 1.0 ? kInvPi : 0.0; }, {-1, -1}, {1, 1},
-                            20, 20, Options("ConcentricDisk", 502)));
+                            [](Point2 p) { return p.x * p.x + p.y * p.y <= 1.0 ? kInvPi : 0.0; }, {-1, -1},
+                            {1, 1}, 20, 20, Options("ConcentricDisk", 502)));
 }
 
 // ---- Framework self-tests ------------------------------------------------------
@@ -216,8 +220,9 @@ TEST(Chi2Framework, PoolsSmallCells) {
 }
 
 TEST(Chi2Framework, RejectsSamplesWherePdfIsZero) {
-  const Chi2Result r = DiscreteChi2Test([](Rng& rng) { return rng.Uniform() < 1e-4 ? 2 : int(rng.UniformInt(2)); },
-                                        {0.5, 0.5, 0.0}, Options("impossible outcome", 8));
+  const Chi2Result r =
+      DiscreteChi2Test([](Rng& rng) { return rng.Uniform() < 1e-4 ? 2 : int(rng.UniformInt(2)); },
+                       {0.5, 0.5, 0.0}, Options("impossible outcome", 8));
   EXPECT_FALSE(r.passed);
   EXPECT_EQ(r.p_value, 0.0);
   EXPECT_NE(r.report.find("expected count 0"), std::string::npos) << r.report;
@@ -225,10 +230,10 @@ TEST(Chi2Framework, RejectsSamplesWherePdfIsZero) {
 
 TEST(Chi2Framework, RejectsWrongHenyeyGreensteinPdf) {
   // Proof that the sphere test has teeth: sampled with g = 0.5, claimed 0.4.
-  const Chi2Result r =
-      SphereChi2Test([](Rng& rng) { return std::optional(SampleHenyeyGreenstein(kDir, 0.5, NextPoint2(rng))); },
-                     [](const Vec3& w) { return HenyeyGreenstein(Dot(kDir, w), 0.4); }, SphereBins{},
-                     Options("deliberately wrong HG", 9));
+  const Chi2Result r = SphereChi2Test(
+      [](Rng& rng) { return std::optional(SampleHenyeyGreenstein(kDir, 0.5, NextPoint2(rng))); },
+      [](const Vec3& w) { return HenyeyGreenstein(Dot(kDir, w), 0.4); }, SphereBins{},
+      Options("deliberately wrong HG", 9));
   std::cout << r.report;
   EXPECT_FALSE(r.passed);
   EXPECT_LT(r.p_value, 1e-6);
@@ -238,9 +243,9 @@ TEST(Chi2Framework, RejectsWrongHenyeyGreensteinPdf) {
 
 TEST(Chi2Framework, RejectsUnnormalisedPdf) {
   // Right shape, 1% too much mass: the integral check must catch it.
-  const Chi2Result r = SphereChi2Test([](Rng& rng) { return std::optional(SampleUniformSphere(NextPoint2(rng))); },
-                                      [](const Vec3&) { return 1.01 * kInv4Pi; }, SphereBins{},
-                                      Options("unnormalised pdf", 10));
+  const Chi2Result r = SphereChi2Test(
+      [](Rng& rng) { return std::optional(SampleUniformSphere(NextPoint2(rng))); },
+      [](const Vec3&) { return 1.01 * kInv4Pi; }, SphereBins{}, Options("unnormalised pdf", 10));
   EXPECT_FALSE(r.passed);
   EXPECT_NEAR(r.pdf_integral, 1.01, 1e-6);
   EXPECT_NE(r.report.find("pdf integrates"), std::string::npos) << r.report;
@@ -257,9 +262,9 @@ TEST(Chi2Framework, RejectsNonFinitePdf) {
 
 TEST(Chi2Framework, RejectsWrongIntervalPdf) {
   // u^0.98 instead of u: a 2% distortion.
-  const Chi2Result r = IntervalChi2Test([](Rng& rng) { return std::optional(std::pow(rng.Uniform(), 0.98)); },
-                                        [](double) { return 1.0; }, UniformEdges(0, 1, 40),
-                                        Options("wrong interval pdf", 11));
+  const Chi2Result r =
+      IntervalChi2Test([](Rng& rng) { return std::optional(std::pow(rng.Uniform(), 0.98)); },
+                       [](double) { return 1.0; }, UniformEdges(0, 1, 40), Options("wrong interval pdf", 11));
   EXPECT_FALSE(r.passed);
   EXPECT_LT(r.p_value, 1e-6);
 }

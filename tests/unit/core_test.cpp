@@ -75,9 +75,9 @@ TEST(Vec3, ReflectAndFaceForward) {
   const Vec3 w = Normalize(Vec3(0.3, -0.7, 0.2)), m = Normalize(Vec3(0.1, 0.2, 0.9));
   const Vec3 r = Reflect(w, m);
   EXPECT_NEAR(Length(r), 1, 1e-15);
-  EXPECT_NEAR(Dot(r, m), Dot(w, m), 1e-15);           // same angle to the normal
-  EXPECT_NEAR(Dot(Cross(w, m), r), 0, 1e-15);         // in the plane of incidence
-  ExpectVecNear(Reflect(w, -m), r, 1e-15);            // either normal orientation
+  EXPECT_NEAR(Dot(r, m), Dot(w, m), 1e-15);    // same angle to the normal
+  EXPECT_NEAR(Dot(Cross(w, m), r), 0, 1e-15);  // in the plane of incidence
+  ExpectVecNear(Reflect(w, -m), r, 1e-15);     // either normal orientation
   EXPECT_EQ(FaceForward(n, Vec3(0, 1, -1)), -n);
   EXPECT_EQ(FaceForward(n, Vec3(0, 1, 1)), n);
 }
@@ -120,10 +120,10 @@ void ExpectOrthonormalFrame(const Vec3& n) {
 }
 
 TEST(Frame, OrthonormalForSpecialNormals) {
-  for (const Vec3& n : {Vec3(0, 0, 1), Vec3(0, 0, -1), Vec3(1, 0, 0), Vec3(0, -1, 0), Vec3(1, 0, -0.0),
-                        Normalize(Vec3(1e-9, -1e-9, -1)), Normalize(Vec3(-1e-5, 2e-5, -1)),
-                        Normalize(Vec3(1e-12, 0, -1)), Normalize(Vec3(0.6, 0, -0.8)),
-                        Normalize(Vec3(1, 1e-300, 1e-300))}) {
+  for (const Vec3& n :
+       {Vec3(0, 0, 1), Vec3(0, 0, -1), Vec3(1, 0, 0), Vec3(0, -1, 0), Vec3(1, 0, -0.0),
+        Normalize(Vec3(1e-9, -1e-9, -1)), Normalize(Vec3(-1e-5, 2e-5, -1)), Normalize(Vec3(1e-12, 0, -1)),
+        Normalize(Vec3(0.6, 0, -0.8)), Normalize(Vec3(1, 1e-300, 1e-300))}) {
     ExpectOrthonormalFrame(n);
   }
 }
@@ -157,7 +157,8 @@ TEST(Rng, PhiloxKnownAnswers) {
   using A4 = std::array<uint32_t, 4>;
   using A2 = std::array<uint32_t, 2>;
   EXPECT_EQ(Philox4x32({0, 0, 0, 0}, A2{0, 0}), (A4{0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8}));
-  EXPECT_EQ(Philox4x32({~0u, ~0u, ~0u, ~0u}, A2{~0u, ~0u}), (A4{0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd}));
+  EXPECT_EQ(Philox4x32({~0u, ~0u, ~0u, ~0u}, A2{~0u, ~0u}),
+            (A4{0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd}));
   EXPECT_EQ(Philox4x32({0x243f6a88, 0x85a308d3, 0x13198a2e, 0x03707344}, A2{0xa4093822, 0x299f31d0}),
             (A4{0xd16cfe09, 0x94fdcceb, 0x5001e420, 0x24126ea1}));
 }
@@ -191,18 +192,18 @@ void ExpectIndependentFirstDraws(MakeRng make) {
 }
 
 TEST(Rng, NeighbouringKeysGiveDifferentStreams) {
-  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, 0, k); });                   // pixels
-  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, k, 17); });                  // passes
-  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(k, 3, 17); });                  // seeds
-  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, k % 317, k / 317); });       // pass x pixel
-  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, 9, (k << 32) | 77u); });     // high index bits
-  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(k << 32, 0, 0); });             // high seed bits
+  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, 0, k); });                // pixels
+  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, k, 17); });               // passes
+  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(k, 3, 17); });               // seeds
+  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, k % 317, k / 317); });    // pass x pixel
+  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, 9, (k << 32) | 77u); });  // high index bits
+  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(k << 32, 0, 0); });          // high seed bits
+  ExpectIndependentFirstDraws([](uint64_t k) { return Rng(5, k << 32, 0); });          // high pass bits
 }
 
-TEST(Rng, DISABLED_PassAndHighIndexBitsDoNotAlias) {
-  // Known defect (reported, not fixed here): the counter word carrying the
-  // pass is pass_lo ^ (index_hi * C) with index_hi = (index >> 32) ^ K, so
-  // (pass, index) and (pass ^ (K*C) ^ ((1^K)*C), index + 2^32) share a stream.
+TEST(Rng, PassAndHighIndexBitsDoNotAlias) {
+  // Regression: with the pass mixed into the counter as pass_lo ^ (index_hi * C)
+  // and index_hi = (index >> 32) ^ K, (0, 0) and (K*C ^ (1^K)*C, 2^32) shared a stream.
   const uint32_t k = 0x9E3779B9u, c = 0x85EBCA6Bu;
   const uint64_t pass = uint64_t((k * c) ^ ((1u ^ k) * c));
   Rng a(1, 0, 0), b(1, pass, uint64_t(1) << 32);

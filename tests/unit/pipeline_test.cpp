@@ -19,7 +19,8 @@ struct Recorded : PassState {
 
 class PassIndexIntegrator final : public Integrator {
  public:
-  PassIndexIntegrator(const Scene& scene, const RenderSettings& settings, bool light_pass, int64_t fail_at = -1)
+  PassIndexIntegrator(const Scene& scene, const RenderSettings& settings, bool light_pass,
+                      int64_t fail_at = -1)
       : Integrator(scene, settings), light_pass_(light_pass), fail_at_(fail_at) {}
 
   bool HasLightPass() const override { return light_pass_; }
@@ -50,7 +51,7 @@ class PassIndexIntegrator final : public Integrator {
 class PipelineTest : public ::testing::Test {
  protected:
   PipelineTest() { settings_.layout = FilmLayout(37, 21, 3); }  // not a multiple of the tile size
-  Scene scene_;  // unused by the test integrator
+  Scene scene_;                                                 // unused by the test integrator
   RenderSettings settings_;
 };
 
@@ -106,12 +107,13 @@ TEST_F(PipelineTest, TimeBudgetRendersAtLeastOnePassAndCheckpoints) {
   options.checkpoint_interval = 1e-9;  // every pass
   int checkpoints = 0;
   int64_t last_seen = 0;
-  const PipelineStats stats = RunPipeline(integrator, options, film, [&](const Film& f, const PipelineStats& s) {
-    ++checkpoints;
-    EXPECT_EQ(f.passes(), s.passes);
-    EXPECT_GT(s.passes, last_seen);
-    last_seen = s.passes;
-  });
+  const PipelineStats stats =
+      RunPipeline(integrator, options, film, [&](const Film& f, const PipelineStats& s) {
+        ++checkpoints;
+        EXPECT_EQ(f.passes(), s.passes);
+        EXPECT_GT(s.passes, last_seen);
+        last_seen = s.passes;
+      });
   EXPECT_GE(stats.passes, 1);
   EXPECT_EQ(checkpoints, stats.checkpoints);
   EXPECT_EQ(int64_t(checkpoints), stats.passes);
