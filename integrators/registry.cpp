@@ -3,6 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "integrators/lighttrace/lighttrace.h"
 #include "integrators/volpath/volpath.h"
 
 namespace haze {
@@ -33,6 +34,17 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       e.stages = {"gather"};
       e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
         return std::unique_ptr<Integrator>(new VolPathIntegrator(s, r, p));
+      };
+      t.push_back(std::move(e));
+    }
+    {
+      IntegratorEntry e;
+      e.name = "lighttrace";
+      e.summary = "particle tracing from the lights, connected to the camera and splatted";
+      e.params = LightTraceIntegrator::Params();
+      e.stages = {"light_pass", "finish_pass"};
+      e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
+        return std::unique_ptr<Integrator>(new LightTraceIntegrator(s, r, p));
       };
       t.push_back(std::move(e));
     }

@@ -1,5 +1,7 @@
 #include "engine/scene/camera.h"
 
+#include <algorithm>
+
 namespace haze {
 
 void Camera::Finalize() {
@@ -35,6 +37,34 @@ Ray Camera::GenerateRay(double x, double y) const {
     ray.d = frame.n;
   }
   return ray;
+}
+
+bool Camera::Connect(const Vec3& x, Connection* out) const {
+  const Vec3 local = frame.ToLocal(x - eye);  // (right, up, forward)
+  if (local.z <= 0) return false;
+  double sx, sy;
+  const double area = 4.0 * half_w * half_h;
+  const double pixels = double(width) * double(height);
+  if (type == Type::kPerspective) {
+    sx = local.x / (local.z * half_w);
+    sy = local.y / (local.z * half_h);
+    const double dist = Length(local);
+    const double cos_theta = local.z / dist;
+    out->wi = (eye - x) / dist;
+    out->distance = dist;
+    out->importance = pixels / (area * cos_theta * cos_theta * cos_theta * dist * dist);
+  } else {
+    sx = local.x / half_w;
+    sy = local.y / half_h;
+    out->wi = -frame.n;
+    out->distance = local.z;
+    out->importance = pixels / area;
+  }
+  if (sx < -1 || sx >= 1 || sy <= -1 || sy > 1) return false;
+  const int px = std::min(width - 1, int((sx + 1.0) * 0.5 * width));
+  const int py = std::min(height - 1, int((1.0 - sy) * 0.5 * height));
+  out->pixel = py * width + px;
+  return true;
 }
 
 }  // namespace haze

@@ -23,6 +23,20 @@ struct Camera {
   void Finalize();
   /// Primary ray through image position (x, y) in pixels (continuous, y down).
   Ray GenerateRay(double x, double y) const;
+
+  /// How a scene point x reaches the camera (light tracing, BDPT t = 1).
+  struct Connection {
+    Vec3 wi;              // unit direction from x toward the camera
+    double distance = 0;  // from x to the eye (perspective) or the image plane (orthographic)
+    int pixel = -1;       // y * width + x of the pixel it lands in
+    // Pixel measurement of a unit-throughput particle at x scattering toward
+    // the camera, per unit |cos| at x: W_j G / (pdf of the camera vertex).
+    // Perspective: N / (A cos^3 theta d^2); orthographic: N / A, with A the
+    // image-plane area (at distance 1 for perspective) and N the pixel count.
+    double importance = 0;
+  };
+  /// False when x projects outside the image or lies behind the camera.
+  bool Connect(const Vec3& x, Connection* out) const;
 };
 
 }  // namespace haze

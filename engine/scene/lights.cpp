@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "engine/core/frame.h"
+
 #include "engine/core/sampling.h"
 
 namespace haze {
@@ -109,6 +111,61 @@ bool SampleLight(const Light& light, const std::vector<Shape>& shapes, const Vec
       out->pdf = AreaLightPdf(light, ref, p, n);
       out->delta = false;
       return out->pdf > 0;
+    }
+  }
+  return false;
+}
+
+bool SampleLightEmission(const Light& light, const std::vector<Shape>& shapes, const Vec3& scene_center,
+                         double scene_radius, Point2 u_pos, Point2 u_dir, LightEmission* out) {
+  switch (light.type) {
+    case LightType::kPoint: {
+      out->p = light.position;
+      out->n = Vec3();
+      out->d = SampleUniformSphere(u_dir);
+      out->pdf_pos = 1;
+      out->pdf_dir = UniformSpherePdf();
+      out->beta = light.intensity / out->pdf_dir;
+      return true;
+    }
+    case LightType::kSpot: {
+      // Directions uniform inside the cone; the falloff is in the weight.
+      const Vec3 local = SampleUniformCone(u_dir, light.cos_total_width);
+      out->p = light.position;
+      out->n = Vec3();
+      out->d = Frame(light.direction).ToWorld(local);
+      out->pdf_pos = 1;
+      out->pdf_dir = UniformConePdf(light.cos_total_width);
+      out->beta = light.intensity * (SpotFalloff(light, out->d) / out->pdf_dir);
+      return !out->beta.IsBlack();
+    }
+    case LightType::kDirectional: {
+      // Parallel rays through a disk that covers the scene, upstream of it.
+      const double r = std::max(scene_radius, 1e-6);
+      const Point2 disk = SampleConcentricDisk(u_pos);
+      const Frame f(light.direction);
+      out->p = scene_center + (f.s * disk.x + f.t * disk.y) * r - light.direction * r;
+      out->n = Vec3();
+      out->d = light.direction;
+      out->pdf_pos = 1.0 / (kPi * r * r);
+      out->pdf_dir = 1;
+      out->beta = light.irradiance / out->pdf_pos;
+      return true;
+    }
+    case LightType::kArea: {
+      const Shape& shape = shapes[size_t(light.shape)];
+      Vec3 p, n;
+      SampleShapeArea(shape, light.triangle_cdf, u_pos, &p, &n);
+      const Vec3 side = shape.emit_front ? n : -n;
+      const Vec3 local = SampleCosineHemisphere(u_dir);
+      if (local.z <= 0) return false;
+      out->p = p;
+      out->n = side;
+      out->d = Frame(side).ToWorld(local);
+      out->pdf_pos = 1.0 / light.area;
+      out->pdf_dir = CosineHemispherePdf(local.z);
+      out->beta = shape.emission * (local.z / (out->pdf_pos * out->pdf_dir));  // = Le pi A
+      return true;
     }
   }
   return false;

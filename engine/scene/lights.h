@@ -39,6 +39,20 @@ struct LightSample {
   bool delta = false;
 };
 
+/// A light path's first vertex and direction (light tracing, BDPT).
+struct LightEmission {
+  Vec3 p;                           // origin on the light
+  Vec3 n;                           // area lights: surface normal on the emitting side; else zero
+  Vec3 d;                           // unit direction of travel
+  RGB beta;                         // Le |cos| / (pdf_pos pdf_dir), or the delta-light equivalent
+  double pdf_pos = 1, pdf_dir = 1;  // area measure / solid angle (delta parts count as 1)
+};
+
+/// Samples an emitted photon. scene_center and scene_radius bound the scene
+/// (directional lights shoot from a disk of that radius).
+bool SampleLightEmission(const Light& light, const std::vector<Shape>& shapes, const Vec3& scene_center,
+                         double scene_radius, Point2 u_pos, Point2 u_dir, LightEmission* out);
+
 /// Spot-light angular falloff (smooth step between the two cone cosines).
 double SpotFalloff(const Light& light, const Vec3& w_from_light);
 

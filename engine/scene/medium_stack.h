@@ -64,4 +64,42 @@ class MediumStack {
   int medium_[kCapacity] = {};
 };
 
+/// The stack of a point p: the passable closed shapes that contain it,
+/// found by walking a ray from p to infinity and keeping the boundaries it
+/// leaves without having entered them (innermost first). For lights and
+/// cameras that sit inside media.
+inline MediumStack MediumStackAt(const Scene& scene, const Vec3& p) {
+  // An irrational-looking direction keeps the walk off edges and axes.
+  const Vec3 dir = Normalize(Vec3(0.5773502691896258, 0.6580885780307374, 0.4830137221430251));
+  int inside[MediumStack::kCapacity];
+  int num_inside = 0;
+  int entered[64];
+  int num_entered = 0;
+  Vec3 origin = p;
+  for (int step = 0; step < 64; ++step) {
+    SurfaceHit hit;
+    if (!scene.Intersect(Ray{origin, dir, kInf}, &hit)) break;
+    const Shape& shape = scene.shapes[size_t(hit.shape)];
+    const MaterialType type = scene.materials[size_t(shape.material)].type;
+    if (shape.closed && (type == MaterialType::kDielectric || type == MaterialType::kNull)) {
+      if (Dot(dir, hit.n) < 0) {
+        if (num_entered < 64) entered[num_entered++] = hit.shape;
+      } else {
+        bool matched = false;
+        for (int i = num_entered - 1; i >= 0 && !matched; --i) {
+          if (entered[i] != hit.shape) continue;
+          entered[i] = entered[--num_entered];
+          matched = true;
+        }
+        if (!matched && num_inside < MediumStack::kCapacity) inside[num_inside++] = hit.shape;
+      }
+    }
+    origin = hit.p + dir * SurfaceEpsilon(hit.p);
+  }
+  MediumStack stack(scene.camera_medium);
+  for (int i = num_inside - 1; i >= 0; --i)
+    stack.Enter(inside[i], scene.shapes[size_t(inside[i])].interior_medium);
+  return stack;
+}
+
 }  // namespace haze

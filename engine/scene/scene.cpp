@@ -280,7 +280,19 @@ std::unique_ptr<Scene> ParseScene(const json& j, const std::string& file_for_mes
         scene_loader::ParseShape(j.at("shapes")[i], shapes[i], int(i), *scene, base_dir, &mesh_files));
   }
 
-  for (ParamView& p : root.ObjectArray("lights", false)) scene->lights.push_back(ParseLight(p));
+  {
+    std::vector<ParamView> lights = root.ObjectArray("lights", false);
+    for (size_t i = 0; i < lights.size(); ++i) {
+      scene->lights.push_back(ParseLight(lights[i]));
+      // Light from infinitely far away through a medium that fills all space
+      // is extinguished completely: the scene would render no such light.
+      if (scene->lights.back().type == LightType::kDirectional && scene->camera_medium >= 0 &&
+          !scene->media[size_t(scene->camera_medium)].sigma_t.IsBlack())
+        lights[i].Fail("type",
+                       "a directional light cannot shine through \"camera_medium\", which fills all space "
+                       "(its light would be attenuated to zero); use a point, spot or area light");
+    }
+  }
   // Area lights follow the delta lights, one per emissive shape.
   scene->shape_light.assign(scene->shapes.size(), -1);
   for (size_t i = 0; i < scene->shapes.size(); ++i) {

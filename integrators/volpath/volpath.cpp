@@ -63,7 +63,7 @@ RGB VolPathIntegrator::EstimateDirect(const Vec3& p, const Vec3& n, const Vec3& 
   }
   if (f.IsBlack()) return RGB(0);
 
-  const double distance = ls.delta ? ls.distance : ls.distance * (1.0 - 1e-7) - SurfaceEpsilon(ls.p);
+  const double distance = ls.delta ? ls.distance : ShadowRayLength(origin, ls.p, ls.n);
   const RGB tr = ShadowTransmittance(scene_, origin, ls.wi, distance, stack);
   if (tr.IsBlack()) return RGB(0);
   const double light_pdf = ls.pdf * select_pdf;

@@ -397,3 +397,20 @@ TEST(BadScene, Transforms) {
 
 }  // namespace
 }  // namespace haze
+
+namespace haze {
+namespace {
+
+TEST(BadScene, DirectionalLightInsideASpaceFillingMedium) {
+  json j = Base();
+  j["camera_medium"] = "fog";
+  j["lights"].push_back({{"type", "directional"}, {"direction", {0, -1, 0}}, {"irradiance", 1}});
+  ExpectBad(j, "/lights/1/type", "cannot shine through \"camera_medium\"");
+  // A medium without extinction attenuates nothing: allowed.
+  j["media"].push_back({{"name", "vacuum_like"}, {"sigma_a", 0}, {"sigma_s", 0}});
+  j["camera_medium"] = "vacuum_like";
+  EXPECT_NO_THROW(ParseScene(j, "bad.json", "."));
+}
+
+}  // namespace
+}  // namespace haze

@@ -37,26 +37,6 @@ TEST(OrderLayers, SumToColor) {
   }
 }
 
-// Compares render A's layer la against render B's layer lb over 4x4-pixel
-// blocks: each block difference within 4 combined standard errors.
-void ExpectLayersAgree(const Film& a, int la, const Film& b, int lb, const std::string& what) {
-  const int w = a.layout().width(), h = a.layout().height();
-  int blocks = 0;
-  for (int by = 0; by < h; by += 4) {
-    for (int bx = 0; bx < w; bx += 4) {
-      for (int c = 0; c < 3; ++c) {
-        const Estimate ea = RegionMean(a, la, c, bx, by, bx + 4, by + 4);
-        const Estimate eb = RegionMean(b, lb, c, bx, by, bx + 4, by + 4);
-        const double se = std::hypot(ea.se, eb.se);
-        EXPECT_NEAR(ea.mean, eb.mean, 4 * se + 1e-9)
-            << what << " block (" << bx << "," << by << ") channel " << c;
-      }
-      ++blocks;
-    }
-  }
-  EXPECT_EQ(blocks, 16);
-}
-
 TEST(OrderLayers, RestrictedRendersMatchLayers) {
   const Rendered full = Render(kScene, "volpath", 256, {}, 11);
   const FilmLayout& layout = full.film.layout();

@@ -3,6 +3,7 @@
 // with standard errors estimated from the film (variance over passes).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -84,6 +85,29 @@ inline void ExpectAgrees(const Estimate& e, double expected, const std::string& 
   EXPECT_LT(e.se, max_rel_se * std::abs(expected) + 1e-12) << what << ": too noisy to be a test";
   EXPECT_NEAR(e.mean, expected, k * e.se + 1e-12)
       << what << ": mean " << e.mean << " +- " << e.se << ", expected " << expected;
+}
+
+/// Compares render A's layer la against render B's layer lb over blocks of
+/// block x block pixels: each block mean differs by at most z combined
+/// standard errors (z = 4.2 keeps a suite of a few hundred comparisons at a
+/// family-wise false-alarm rate below 1%, Sidak).
+inline void ExpectLayersAgree(const Film& a, int la, const Film& b, int lb, const std::string& what,
+                              int block = 4, double z = 4.2) {
+  const int w = a.layout().width(), h = a.layout().height();
+  ASSERT_EQ(w, b.layout().width());
+  ASSERT_EQ(h, b.layout().height());
+  for (int by = 0; by < h; by += block) {
+    for (int bx = 0; bx < w; bx += block) {
+      for (int c = 0; c < 3; ++c) {
+        const int x1 = std::min(w, bx + block), y1 = std::min(h, by + block);
+        const Estimate ea = RegionMean(a, la, c, bx, by, x1, y1);
+        const Estimate eb = RegionMean(b, lb, c, bx, by, x1, y1);
+        const double se = std::hypot(ea.se, eb.se);
+        EXPECT_NEAR(ea.mean, eb.mean, z * se + 1e-9)
+            << what << " block (" << bx << "," << by << ") channel " << c;
+      }
+    }
+  }
 }
 
 }  // namespace haze::test
