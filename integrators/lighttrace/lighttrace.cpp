@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include "integrators/common/media_sampling.h"
+#include "integrators/common/path_params.h"
 
 namespace haze {
 
@@ -114,6 +115,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
     }
   }
   RGB beta = em.beta * path_scale;
+  const double beta_start = beta.MaxComponent();  // roulette on the throughput relative to emission
   Ray ray{origin, em.d, kInf};
 
   while (true) {
@@ -134,13 +136,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
         if (OrderInRange(order) && camera.Connect(p, &c))
           splat(p, c, beta * HenyeyGreenstein(Dot(ray.d, c.wi), medium.g), stack);
         ray = Ray{p, SampleHenyeyGreenstein(ray.d, medium.g, {rng.Uniform(), rng.Uniform()}), kInf};
-        if (depth >= rr_depth_) {
-          const double q = beta.MaxComponent() / (path_scale * em.beta.MaxComponent());
-          if (q < 1) {
-            if (rng.Uniform() >= q) break;
-            beta /= q;
-          }
-        }
+        if (depth >= rr_depth_ && !SurviveRussianRoulette(beta.MaxComponent() / beta_start, rng, beta)) break;
         continue;
       }
     }
@@ -171,13 +167,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
     if (beta.IsBlack()) break;
     if (bs->transmitted) stack.Cross(scene_, hit.shape, hit.n, bs->wi);
     ray = Ray{OffsetRayOrigin(hit.p, hit.n, bs->wi), bs->wi, kInf};
-    if (depth >= rr_depth_) {
-      const double q = beta.MaxComponent() / (path_scale * em.beta.MaxComponent());
-      if (q < 1) {
-        if (rng.Uniform() >= q) break;
-        beta /= q;
-      }
-    }
+    if (depth >= rr_depth_ && !SurviveRussianRoulette(beta.MaxComponent() / beta_start, rng, beta)) break;
   }
 }
 

@@ -1,6 +1,7 @@
 #include "integrators/volpath/volpath.h"
 
 #include "integrators/common/media_sampling.h"
+#include "integrators/common/path_params.h"
 
 namespace haze {
 
@@ -112,13 +113,8 @@ void VolPathIntegrator::TracePath(int pixel, double x, double y, Rng& rng, PassI
         scatter_pdf = HenyeyGreenstein(Dot(ray.d, wi), medium.g);  // phase weight p / pdf = 1
         last_vertex = p;
         ray = Ray{p, wi, kInf};
-        if (depth >= rr_depth_) {
-          const double q = (beta * eta_scale).MaxComponent();
-          if (q < 1) {
-            if (rng.Uniform() >= q) break;
-            beta /= q;
-          }
-        }
+        if (depth >= rr_depth_ && !SurviveRussianRoulette((beta * eta_scale).MaxComponent(), rng, beta))
+          break;
         continue;
       }
     }
@@ -173,13 +169,7 @@ void VolPathIntegrator::TracePath(int pixel, double x, double y, Rng& rng, PassI
     last_vertex = hit.p;
     ray = Ray{OffsetRayOrigin(hit.p, hit.n, bs->wi), bs->wi, kInf};
     if (beta.IsBlack()) break;
-    if (depth >= rr_depth_) {
-      const double q = (beta * eta_scale).MaxComponent();
-      if (q < 1) {
-        if (rng.Uniform() >= q) break;
-        beta /= q;
-      }
-    }
+    if (depth >= rr_depth_ && !SurviveRussianRoulette((beta * eta_scale).MaxComponent(), rng, beta)) break;
   }
 }
 

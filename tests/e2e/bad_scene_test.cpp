@@ -11,6 +11,7 @@
 
 #include "engine/scene/scene.h"
 #include "engine/util/json_params.h"
+#include "tests/common/temp_dir.h"
 
 namespace haze {
 namespace {
@@ -40,28 +41,7 @@ json Base() {
   })");
 }
 
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() / ("haze_" + std::string(info->test_suite_name()) + "_" + info->name() +
-                                         "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  std::string Write(const std::string& name, const std::string& text) const {
-    std::ofstream(path_ / name, std::ios::binary) << text;
-    return (path_ / name).string();
-  }
-  std::string str() const { return path_.string(); }
-
- private:
-  fs::path path_;
-};
+using test::TempDir;
 
 // Runs `load`, which must throw an InputError at `pointer` whose message contains `phrase`.
 void ExpectInputError(const std::function<void()>& load, const std::string& file, const std::string& pointer,

@@ -17,36 +17,14 @@
 
 #include "engine/film/image_io.h"
 #include "engine/util/atomic_file.h"
+#include "tests/common/temp_dir.h"
 
 namespace haze {
 namespace {
 
 namespace fs = std::filesystem;
 
-// Fresh directory per test so parallel ctest runs and leftovers from earlier runs never interfere.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() / ("haze_" + std::string(info->test_suite_name()) + "_" + info->name() +
-                                         "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-  std::vector<fs::path> Entries() const {
-    std::vector<fs::path> out;
-    for (const auto& entry : fs::recursive_directory_iterator(path_)) out.push_back(entry.path());
-    return out;
-  }
-
- private:
-  fs::path path_;
-};
+using test::TempDir;
 
 std::string ReadAll(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

@@ -13,6 +13,7 @@
 
 #include "engine/scene/scene.h"
 #include "engine/util/json_params.h"
+#include "tests/common/temp_dir.h"
 
 namespace haze {
 namespace {
@@ -22,29 +23,7 @@ using nlohmann::json;
 
 const fs::path kScenes = fs::path(HAZE_SOURCE_DIR) / "configs" / "scenes";
 
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() / ("haze_" + std::string(info->test_suite_name()) + "_" + info->name() +
-                                         "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  fs::path Write(const std::string& name, const std::string& text) const {
-    const fs::path p = path_ / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-  std::string str() const { return path_.string(); }
-
- private:
-  fs::path path_;
-};
+using test::TempDir;
 
 // Closed cube [-0.5, 0.5]^3 as quads wound counter-clockwise seen from outside.
 constexpr const char* kCubeObj = R"(v -0.5 -0.5 -0.5
@@ -188,7 +167,6 @@ TEST(SceneLoader, MediaCameraMaterialsAndLights) {
   j["media"].push_back(
       json::parse(R"({"name": "milk", "sigma_t": [1, 2, 4], "albedo": [0.5, 0.25, 1], "g": -0.5,
                                        "scale": 2})"));
-  j["camera_medium"] = "fog";
   j["camera"] = json::parse(R"({"eye": [0, 0, 10], "target": [0, 0, 0], "fov": 60, "fov_axis": "horizontal",
                                 "resolution": [40, 20]})");
   j["materials"].push_back(json::parse(R"({"name": "glass", "type": "dielectric", "ior": 1.33})"));
@@ -205,7 +183,14 @@ TEST(SceneLoader, MediaCameraMaterialsAndLights) {
   EXPECT_EQ(milk.sigma_a, RGB(1, 3, 0));
   EXPECT_EQ(milk.sigma_t, milk.sigma_a + milk.sigma_s);
   EXPECT_EQ(milk.g, -0.5);
-  EXPECT_EQ(scene->camera_medium, 0);
+  EXPECT_EQ(scene->camera_medium, -1);
+  {
+    // The camera medium fills space, so the directional light has to go.
+    json k = j;
+    k["camera_medium"] = "fog";
+    k["lights"].erase(k["lights"].size() - 1);
+    EXPECT_EQ(ParseScene(k, "test.json", ".")->camera_medium, 0);
+  }
   EXPECT_EQ(scene->shapes[0].interior_medium, 1);
   EXPECT_EQ(scene->shapes[0].name, "shapes/0");
   EXPECT_EQ(scene->shapes[1].name, "lamp");
