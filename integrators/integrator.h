@@ -15,6 +15,7 @@ namespace haze {
 
 struct Tile {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // half-open pixel rectangle
+  int index = 0;                       // position in the pass's fixed tile order
 };
 
 /// What an integrator keeps per in-flight pass (light paths, photons, ...).
@@ -29,6 +30,10 @@ struct RenderSettings {
   FilmLayout layout;
   int min_order = 0;   // only paths with this many volume events or more contribute
   int max_order = -1;  // ... and at most this many (-1: no limit)
+  int tile_size = 16;  // the pipeline's tiles: tile_size^2 pixels, row-major order
+  int NumTiles() const {
+    return ((layout.width() + tile_size - 1) / tile_size) * ((layout.height() + tile_size - 1) / tile_size);
+  }
 };
 
 class Integrator {

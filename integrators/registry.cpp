@@ -3,6 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "integrators/bdpt/bdpt.h"
 #include "integrators/lighttrace/lighttrace.h"
 #include "integrators/volpath/volpath.h"
 
@@ -45,6 +46,18 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       e.stages = {"light_pass", "finish_pass"};
       e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
         return std::unique_ptr<Integrator>(new LightTraceIntegrator(s, r, p));
+      };
+      t.push_back(std::move(e));
+    }
+    {
+      IntegratorEntry e;
+      e.name = "bdpt";
+      e.summary =
+          "volumetric bidirectional path tracing with MIS over all strategies (reference behind glass)";
+      e.params = BdptIntegrator::Params();
+      e.stages = {"gather", "finish_pass"};
+      e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
+        return std::unique_ptr<Integrator>(new BdptIntegrator(s, r, p));
       };
       t.push_back(std::move(e));
     }

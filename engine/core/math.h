@@ -64,6 +64,7 @@ inline Vec3 Min(const Vec3& a, const Vec3& b) {
 inline Vec3 Max(const Vec3& a, const Vec3& b) {
   return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
 }
+inline bool IsZero(const Vec3& v) { return v.x == 0 && v.y == 0 && v.z == 0; }
 inline bool IsFinite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 /// Mirror reflection of w about n (both pointing away from the surface).
 inline Vec3 Reflect(const Vec3& w, const Vec3& n) { return 2.0 * Dot(w, n) * n - w; }

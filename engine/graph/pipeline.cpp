@@ -30,8 +30,8 @@ std::vector<Tile> MakeTiles(const FilmLayout& layout, int tile_size) {
   std::vector<Tile> tiles;
   for (int y = 0; y < layout.height(); y += tile_size)
     for (int x = 0; x < layout.width(); x += tile_size)
-      tiles.push_back(
-          {x, y, std::min(x + tile_size, layout.width()), std::min(y + tile_size, layout.height())});
+      tiles.push_back({x, y, std::min(x + tile_size, layout.width()),
+                       std::min(y + tile_size, layout.height()), int(tiles.size())});
   return tiles;
 }
 
@@ -52,7 +52,7 @@ class Run {
         film_(film),
         checkpoint_(checkpoint),
         progress_(progress),
-        tiles_(MakeTiles(film.layout(), options.tile_size)),
+        tiles_(MakeTiles(film.layout(), integrator.settings().tile_size)),
         next_pass_(options.first_pass) {
     const int slots = std::max(1, options.max_in_flight);
     for (int i = 0; i < slots; ++i) {

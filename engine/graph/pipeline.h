@@ -28,7 +28,6 @@ struct RenderBudget {
 struct PipelineOptions {
   RenderBudget budget;
   int64_t first_pass = 0;  // global index of the first pass (shards)
-  int tile_size = 16;
   int max_in_flight = 2;
   double checkpoint_interval = 0;             // seconds of render time between checkpoints; 0: none
   const std::atomic<bool>* cancel = nullptr;  // set asynchronously (Ctrl-C): stop starting passes

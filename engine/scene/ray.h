@@ -34,17 +34,28 @@ inline Vec3 OffsetRayOrigin(const Vec3& p, const Vec3& n, const Vec3& d) {
   return Dot(n, d) >= 0 ? p + n * eps : p - n * eps;
 }
 
-/// Length of a shadow ray from `origin` to just short of the surface point p
-/// with normal n. The end is pulled off the surface along its normal, so the
-/// gap measured along the ray grows as 1/cos of the incidence, like the
-/// error of a float triangle hit does: grazing connections stay unoccluded
-/// by the very surface they aim at.
-/// The float error of that hit also grows with the ray's length, hence the
-/// second term.
-inline double ShadowRayLength(const Vec3& origin, const Vec3& p, const Vec3& n) {
-  const double length = Length(p - origin);
-  const double eps = SurfaceEpsilon(p) + 1e-5 * length;
-  return Length((Dot(n, origin - p) >= 0 ? p + n * eps : p - n * eps) - origin);
+/// The shadow ray from p0 to p1. Ends on surfaces (unit geometric normal n;
+/// a zero n marks a medium vertex or a point light) are kept off them: the
+/// origin by OffsetRayOrigin, the end pulled back along n1 by the surface
+/// epsilon plus 1e-5 of the length (the float error of a triangle hit grows
+/// with the ray's length). The ray is aimed at that pulled-back end, so the
+/// gap measured along it grows as 1/cos of the incidence, like the hit error
+/// does: grazing connections stay unoccluded by the surfaces they join.
+/// (Keeping the direction p1 - p0 from the unoffset origin instead misses
+/// the pulled-back end by the origin's offset / cos and let the lamp occlude
+/// its own shadow rays from distant floor points.)
+inline Ray ShadowRayBetween(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) {
+  const Vec3 d01 = p1 - p0;
+  const Vec3 origin = IsZero(n0) ? p0 : OffsetRayOrigin(p0, n0, d01);
+  Vec3 end = p1;
+  if (!IsZero(n1)) {
+    const double eps = SurfaceEpsilon(p1) + 1e-5 * Length(d01);
+    end = Dot(n1, d01) <= 0 ? p1 + n1 * eps : p1 - n1 * eps;
+  }
+  const Vec3 d = end - origin;
+  const double length = Length(d);
+  if (!(length > 0)) return Ray{origin, Normalize(d01), 0};
+  return Ray{origin, d / length, length};
 }
 
 }  // namespace haze

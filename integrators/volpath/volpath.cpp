@@ -64,8 +64,9 @@ RGB VolPathIntegrator::EstimateDirect(const Vec3& p, const Vec3& n, const Vec3& 
   }
   if (f.IsBlack()) return RGB(0);
 
-  const double distance = ls.delta ? ls.distance : ShadowRayLength(origin, ls.p, ls.n);
-  const RGB tr = ShadowTransmittance(scene_, origin, ls.wi, distance, stack);
+  const Ray shadow =
+      ls.delta ? Ray{origin, ls.wi, ls.distance} : ShadowRayBetween(p, material ? n : Vec3(), ls.p, ls.n);
+  const RGB tr = ShadowTransmittance(scene_, shadow.o, shadow.d, shadow.tmax, stack);
   if (tr.IsBlack()) return RGB(0);
   const double light_pdf = ls.pdf * select_pdf;
   const double mis = ls.delta ? 1.0 : PowerHeuristic(light_pdf, scatter_pdf);

@@ -12,7 +12,6 @@
 namespace haze::test {
 namespace {
 
-
 TEST(OrderLayers, SumToColor) {
   const Rendered r = Render(kAreaLitCube, "volpath", 16);
   const FilmLayout& layout = r.film.layout();

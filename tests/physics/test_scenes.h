@@ -1,6 +1,8 @@
 // Scenes shared by several physics tests.
 #pragma once
 
+#include <string>
+
 namespace haze::test {
 
 // A small scattering cube (index-matched, chromatic, g = 0.3) on a diffuse
@@ -18,5 +20,53 @@ inline constexpr const char* kAreaLitCube = R"({
      "emission": 8}
   ]
 })";
+
+// Where the fog of DeltaLights() is.
+enum class Fog {
+  kNone,
+  kAroundObjects,  // a fog sphere around the objects, the camera outside it
+  kCameraInside,   // fog filling space, the camera in it
+};
+
+// A point light inside an index-matched absorbing sphere (its photons start
+// inside a medium) next to a scattering sphere; without fog, a spot and a
+// directional light as well. The ink keeps scattering away from the point
+// light. Two singular cases are kept out of the tests on purpose:
+// - a delta light inside a *scattering* medium gives next-event estimation
+//   infinite variance (1/d^2 at nearby vertices);
+// - the camera inside a scattering medium does the same to light tracing's
+//   camera connection (importance ~ 1/d^2 at vertices near the pinhole).
+// No standard-error test can judge an estimator of infinite variance, so
+// lighttrace is compared only with Fog::kAroundObjects.
+inline std::string DeltaLights(Fog fog) {
+  const bool bounded = fog == Fog::kAroundObjects, inside = fog == Fog::kCameraInside;
+  return std::string(R"({
+  "description": "delta lights, one inside a medium",
+  "camera": {"eye": [0, 1.5, 4], "target": [0, 0.5, 0], "fov": 40, "resolution": [16, 16]},)") +
+         (inside ? R"("camera_medium": "fog",)" : "") + R"(
+  "media": [{"name": "juice", "sigma_a": [0.1, 0.3, 0.6], "sigma_s": 2.0, "g": -0.2},
+            {"name": "ink", "sigma_a": [0.5, 1.0, 2.0], "sigma_s": 0},
+            {"name": "fog", "sigma_a": 0.02, "sigma_s": 0.1, "g": 0.5}],
+  "materials": [{"name": "boundary", "type": "null"}, {"name": "floor", "type": "diffuse", "reflectance": 0.5}],
+  "shapes": [
+    {"type": "sphere", "center": [-0.4, 0.5, 0], "radius": 0.5, "material": "boundary", "medium": "juice"},
+    {"type": "sphere", "center": [0.8, 0.4, 0.3], "radius": 0.4, "material": "boundary", "medium": "ink"},)" +
+         (bounded ? R"(
+    {"type": "sphere", "center": [0, 0.5, 0], "radius": 2.5, "material": "boundary", "medium": "fog"},)"
+                  : "") +
+         R"(
+    {"type": "rectangle", "center": [0, 0, 0], "u": [0, 0, 8], "v": [8, 0, 0], "material": "floor"}
+  ],
+  "lights": [
+    {"type": "point", "position": [0.85, 0.45, 0.3], "intensity": 3})" +
+         (fog == Fog::kNone ? R"(,
+    {"type": "spot", "position": [-1.5, 2.5, 1], "target": [-0.4, 0, 0], "intensity": 6, "cone_degrees": 30,
+     "falloff_degrees": 20},
+    {"type": "directional", "direction": [-1, -2, -0.5], "irradiance": 0.5})"
+                            : "") +
+         R"(
+  ]
+})";
+}
 
 }  // namespace haze::test

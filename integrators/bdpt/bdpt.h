@@ -1,0 +1,84 @@
+// bdpt: volumetric bidirectional path tracing (Veach 1997, ch. 10;
+// Lafortune & Willems 1996 for media), the unbiased reference for media
+// behind smooth dielectrics lit by any light.
+//
+// Parameters (besides min_order / max_order):
+//   max_depth (int, 32)   scattering events (surface + volume) per full path
+//   rr_depth  (int, 8)    events on a subpath before Russian roulette starts
+//   mis       (power)     power | balance | none (equal weights over the
+//                         strategies that can sample the path; for debugging)
+//   strategy_s, strategy_t (int, -1)  debugging: render only the strategies
+//                         with s light / t camera vertices, unweighted (each
+//                         one alone estimates its path class without bias)
+//
+// Per pixel and pass: one camera subpath and one light subpath, connected
+// by every strategy (s light vertices, t camera vertices): s = 0 (the camera
+// path hits an emitter), s = 1 (next-event estimation), t = 1 (light
+// tracing: splatted to the pixel the connection lands in), and s, t >= 2.
+// Surface and medium vertices both connect; connections cross index-matched
+// boundaries with transmittance, smooth dielectrics block them, and
+// specular vertices are never connection ends. MIS weights follow Veach's
+// ratio walk over area/volume-measure densities; free-flight densities are
+// left out of the weights (as in pbrt-v3): the weights still sum to one over
+// the strategies, so the estimate stays unbiased.
+//
+// Splats of the t = 1 strategy are kept per tile and added in tile order in
+// FinishPass: the image does not depend on the thread count.
+// Supported: perspective cameras; point, spot and area lights.
+#pragma once
+
+#include <vector>
+
+#include "engine/core/rng.h"
+#include "engine/scene/medium_stack.h"
+#include "integrators/integrator.h"
+#include "integrators/registry.h"
+
+namespace haze {
+
+class BdptIntegrator final : public Integrator {
+ public:
+  BdptIntegrator(const Scene& scene, const RenderSettings& settings, const IntegratorParams& params);
+  static std::vector<ParamSpec> Params();
+
+  std::unique_ptr<PassState> CreatePassState() const override;
+  void RenderTile(const Tile& tile, int64_t pass, const PassState* state, PassImage& image) const override;
+  void FinishPass(int64_t pass, PassState* state, PassImage& image) const override;
+
+  enum class Mis { kPower, kBalance, kNone };
+
+  struct Vertex;
+  struct Splat {
+    int pixel;
+    int order;
+    RGB value;
+  };
+
+ private:
+  struct Subpaths;
+  void TracePixel(int pixel, double x, double y, int64_t pass, Subpaths& paths, PassImage& image,
+                  std::vector<Splat>& splats) const;
+  int CameraSubpath(const Ray& ray, Rng& rng, std::vector<Vertex>& path) const;
+  int LightSubpath(Rng& rng, std::vector<Vertex>& path) const;
+  int RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack stack, TransportMode mode, Rng& rng,
+                 std::vector<Vertex>& path, int max_vertices) const;
+  double Pdf(const Vertex& v, const Vertex* prev, const Vertex& next) const;
+  double ConvertDensity(double pdf_dir, const Vertex& from, const Vertex& to) const;
+  double CameraPdfDir(const Vec3& w) const;
+  double LightOriginPdf(const Vertex& v) const;
+  RGB Scatter(const Vertex& v, const Vertex& prev, const Vec3& w_next) const;
+  double MisWeight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s,
+                   int t) const;
+  double Weight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s,
+                int t) const;
+
+  int max_depth_;
+  int rr_depth_;
+  int only_s_, only_t_;  // -1: every strategy
+  Mis mis_;
+  double light_select_pdf_;
+  std::vector<MediumStack> light_stacks_;
+  MediumStack camera_stack_;
+};
+
+}  // namespace haze
