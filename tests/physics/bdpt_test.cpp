@@ -159,6 +159,49 @@ TEST(Bdpt, PointLightInsideGlassLightsTheMediumLinearly) {
                   1e-5 * one.film.Mean(kColorLayer, p)[c] + 1e-12);
 }
 
+// A small milky ball behind glass, alone in the scene, seen from `eye` and
+// lit by a spot at `lamp` whose full-intensity cone covers the ball (so it
+// acts on the ball as a point light of that intensity would).
+std::string ReciprocityScene(const std::string& eye, double fov, const std::string& lamp) {
+  return R"({
+    "description": "reciprocity",
+    "camera": {"eye": )" +
+         eye + R"(, "target": [0, 0, 0], "fov": )" + std::to_string(fov) + R"(,
+               "resolution": [16, 16]},
+    "media": [{"name": "milk", "sigma_a": [1, 2, 4], "sigma_s": 15, "g": 0.3}],
+    "materials": [{"name": "glass", "type": "dielectric", "ior": 1.5}],
+    "shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.1, "material": "glass", "medium": "milk"}],
+    "lights": [{"type": "spot", "position": )" +
+         lamp + R"(, "target": [0, 0, 0], "intensity": 1,
+                "cone_degrees": 4}]
+  })";
+}
+
+// The integral of the measured radiance over the camera's solid angle,
+// sum_pixels value * (image-plane area per pixel): for a pinhole that sees
+// the whole ball within 2 degrees of its axis, the cos^-3 of the change from
+// image-plane area to solid angle stays below 1.002.
+Estimate RadianceOverSolidAngle(const Rendered& r, int channel) {
+  const Camera& cam = r.scene->camera;
+  const double plane_area = 4 * cam.half_w * cam.half_h;
+  Estimate e = ImageMean(r.film, kColorLayer, channel);
+  return {e.mean * plane_area, e.se * plane_area};
+}
+
+TEST(Bdpt, ReciprocityOfLightAndCamera) {
+  // Light from A measured at B equals light from B measured at A (the ball
+  // is the only object; direct light is not measured in either). A and B
+  // are at different distances and 106 degrees apart, through glass.
+  const std::string a = "[0, 0.6, 2.9]", b = "[4.6, 0.5, -1.5]";
+  const Rendered ab = Render(ReciprocityScene(b, 3.0, a), "bdpt", 4096, {}, 81);
+  const Rendered ba = Render(ReciprocityScene(a, 4.6, b), "bdpt", 4096, {}, 82);
+  for (int c = 0; c < 3; ++c) {
+    const Estimate x = RadianceOverSolidAngle(ab, c), y = RadianceOverSolidAngle(ba, c);
+    EXPECT_LT(x.se, 0.03 * x.mean) << "channel " << c << ": too noisy to be a test";
+    EXPECT_NEAR(x.mean, y.mean, 4.2 * std::hypot(x.se, y.se) + 2e-3 * x.mean) << "channel " << c;
+  }
+}
+
 TEST(Bdpt, DeterministicAcrossThreadCounts) {
   const Rendered one = Render(kAreaLitCube, "bdpt", 3, {}, 5, 1);
   const Rendered two = Render(kAreaLitCube, "bdpt", 3, {}, 5, 2);

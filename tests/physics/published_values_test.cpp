@@ -1,4 +1,4 @@
-// volpath against published radiative-transfer values (../shared/reference/):
+// volpath against published radiative-transfer values (tests/data/reference/):
 // van de Hulst (1980), table 12 — a slab of albedo 0.8 and optical thickness
 // 2, isotropic scattering, index-matched (n = 1), under a directional light
 // of irradiance E at cosine mu0, viewed at cosine mu = 0.5. The reflected
@@ -22,7 +22,7 @@ struct VdhRow {
 };
 
 std::vector<VdhRow> ReadVanDeHulst() {
-  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/../shared/reference/radiance_vdh.tsv");
+  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/tests/data/reference/radiance_vdh.tsv");
   std::vector<VdhRow> rows;
   std::string line;
   while (std::getline(in, line)) {

@@ -1,0 +1,94 @@
+#include "mstables/ms_table.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace haze {
+
+MsTable::MsTable(const TableDefinition& def, std::vector<float> values)
+    : def_(def), values_(std::move(values)) {
+  if (values_.size() != def_.grid.size())
+    throw std::invalid_argument("MsTable: " + std::to_string(values_.size()) + " values for a grid of " +
+                                std::to_string(def_.grid.size()));
+}
+
+namespace {
+// Linear interpolation weights between cell centres along one axis; clamped
+// at the ends (the field is even across the axis and the mirror plane, and
+// flat enough at the other ends).
+struct Axis {
+  int i0, i1;
+  double t;
+};
+inline Axis Interp(double coord, int n) {
+  const double f = coord - 0.5;
+  int i0 = int(std::floor(f));
+  double t = f - i0;
+  if (i0 < 0) {
+    i0 = 0;
+    t = 0;
+  } else if (i0 >= n - 1) {
+    i0 = n - 1;
+    t = 0;
+  }
+  return {i0, std::min(i0 + 1, n - 1), t};
+}
+}  // namespace
+
+double MsTable::Evaluate(double rho, double z, double cos_theta, double phi) const {
+  const TableGrid& g = def_.grid;
+  if (!g.Inside(rho, z)) return 0;
+  const Axis ar = Interp(g.RhoCoord(rho), g.n_rho);
+  const Axis az = Interp(g.ZCoord(z), g.n_z);
+  const Axis ac = Interp(g.CosCoord(cos_theta), g.n_cos);
+  const Axis ap = Interp(g.PhiCoord(phi), g.n_phi);
+  double sum = 0;
+  for (int a = 0; a < 2; ++a) {
+    const int ir = a ? ar.i1 : ar.i0;
+    const double wr = a ? ar.t : 1 - ar.t;
+    for (int b = 0; b < 2; ++b) {
+      const int iz = b ? az.i1 : az.i0;
+      const double wz = wr * (b ? az.t : 1 - az.t);
+      const float* cell = &values_[g.Index(ir, iz, 0, 0)];
+      for (int c = 0; c < 2; ++c) {
+        const int ic = c ? ac.i1 : ac.i0;
+        const double wc = wz * (c ? ac.t : 1 - ac.t);
+        const float* row = cell + size_t(ic) * size_t(g.n_phi);
+        sum += wc * ((1 - ap.t) * row[ap.i0] + ap.t * row[ap.i1]);
+      }
+    }
+  }
+  const double factor = SingularFactor(def_.source, def_.min_order, rho, z);
+  return factor > 0 ? sum / factor : 0;
+}
+
+double MsTable::Lookup(const Vec3& p, const Vec3& d, double sigma_t, const Vec3& x, const Vec3& w_o) const {
+  const Vec3 v = (x - p) * sigma_t;  // optical units
+  const double z = Dot(v, d);
+  const Vec3 radial = v - d * z;
+  const double rho = Length(radial);
+  const double cos_theta = std::clamp(Dot(w_o, d), -1.0, 1.0);
+  double phi = 0;
+  if (rho > 1e-12) {
+    const Vec3 e_rho = radial / rho;
+    phi = std::atan2(std::abs(Dot(w_o, Cross(d, e_rho))), Dot(w_o, e_rho));
+  }
+  // S per unit world length: sigma_t^3 for both sources (radiance scales as
+  // sigma_t^2, S = sigma_s * the in-scattered radiance adds one more).
+  return sigma_t * sigma_t * sigma_t * Evaluate(rho, z, cos_theta, phi);
+}
+
+double MsTable::LookupSegment(const Vec3& p, const Vec3& d, double length, double sigma_t, const Vec3& x,
+                              const Vec3& w_o) const {
+  const double far = std::exp(-sigma_t * length);
+  const double near_part = Lookup(p, d, sigma_t, x, w_o);
+  return far > 0 ? near_part - far * Lookup(p + d * length, d, sigma_t, x, w_o) : near_part;
+}
+
+double ExpectedIntegral(const TableDefinition& def) {
+  const double a = def.albedo;
+  const int power = def.source == SourceType::kPoint ? def.min_order - 1 : def.min_order;
+  return std::pow(a, power) / (1 - a);
+}
+
+}  // namespace haze
