@@ -34,6 +34,7 @@ struct TableBuildStats {
   double inside_integral = 0;     // integral of S over the table's domain
   double outside_integral = 0;    // ... of the field beyond the extent (tracked)
   double dropped_integral = 0;    // expected remainder of photons stopped far out
+  double total_se = 0;            // standard error of inside + outside + dropped (spread over blocks)
   double relative_error = 0;      // RMS standard error / RMS value over all entries
   std::vector<float> cell_error;  // per cell: RMS standard error of its entries (stored units)
   double seconds = 0;

@@ -31,6 +31,7 @@ class Tracer {
   explicit Tracer(const TableDefinition& def)
       : def_(def), grid_(def.grid), drop_radius2_(9 * def.grid.extent * def.grid.extent) {
     crossings_.reserve(size_t(2 * grid_.n_rho + grid_.n_z + 4));
+    for (int i = 1; i < grid_.n_phi; ++i) cos_phi_edges_.push_back(std::cos(kPi * i / grid_.n_phi));
   }
 
   void Trace(int64_t photon, Block& block) {
@@ -105,10 +106,13 @@ class Tracer {
       if (t_min > 0) add_roots(r_start, -1.0);
       if (t_min < length) add_roots(r_end, +1.0);
     }
-    std::sort(ts.begin(), ts.end());
+    // Few crossings per flight: insertion sort beats std::sort here.
+    for (size_t i = 1; i < ts.size(); ++i)
+      for (size_t j = i; j > 0 && ts[j] < ts[j - 1]; --j) std::swap(ts[j], ts[j - 1]);
 
     const double cos_theta = std::clamp(w.z, -1.0, 1.0);
     const int ic = std::min(g.n_cos - 1, int(g.CosCoord(cos_theta)));
+    const double w_xy = std::sqrt(A);
     const size_t dirs = g.num_dirs();
     for (size_t k = 0; k + 1 < ts.size(); ++k) {
       const double dt = ts[k + 1] - ts[k];
@@ -121,9 +125,13 @@ class Tracer {
         continue;
       }
       block.inside += amount;
-      // Azimuth of w about the axis, from the radial direction at mid.
-      const double phi = std::atan2(std::abs(mid.x * w.y - mid.y * w.x), mid.x * w.x + mid.y * w.y);
-      const int ip = std::min(g.n_phi - 1, int(g.PhiCoord(phi)));
+      // Azimuth of w about the axis, from the radial direction at mid: its
+      // bin from cos(phi) against the bin edges' cosines (no atan2).
+      int ip = 0;
+      if (rho > 0 && w_xy > 0) {
+        const double cos_phi = (mid.x * w.x + mid.y * w.y) / (rho * w_xy);
+        while (ip + 1 < g.n_phi && cos_phi < cos_phi_edges_[size_t(ip)]) ++ip;
+      }
       const size_t cell = size_t(g.RhoCell(rho)) * size_t(g.n_z) + size_t(g.ZCell(mid.z));
       block.hist[cell * dirs + size_t(ic) * size_t(g.n_phi) + size_t(ip)] +=
           amount * SingularFactor(def_.source, def_.min_order, rho, mid.z);
@@ -134,6 +142,7 @@ class Tracer {
   const TableGrid& grid_;
   const double drop_radius2_;
   std::vector<double> crossings_;
+  std::vector<double> cos_phi_edges_;  // cos of the inner phi bin edges, decreasing
 };
 
 Vec3 DirectionInBin(const TableGrid& g, double cos_coord, double phi_coord, bool mirrored) {
@@ -272,16 +281,23 @@ MsTable BuildTable(const TableDefinition& def, TableBuildStats* stats, const Tab
       var_sum += variance[c];
       energy_sum += energy[c];
     }
+    double block_sum = 0, block_sum2 = 0;
     for (const Block& b : blocks) {
       st.inside_integral += b.inside;
       st.outside_integral += b.outside;
       st.dropped_integral += b.dropped;
+      const double total = (b.inside + b.outside + b.dropped) * kBlocks;  // block b's estimate, unscaled
+      block_sum += total;
+      block_sum2 += total * total;
     }
+    const double block_mean = block_sum / kBlocks;
+    st.total_se = std::sqrt(std::max(0.0, block_sum2 / kBlocks - block_mean * block_mean) / (kBlocks - 1));
     // Integrals of S = albedo * track length per photon.
     const double scale = def.albedo / double(def.photons);
     st.inside_integral *= scale;
     st.outside_integral *= scale;
     st.dropped_integral *= scale;
+    st.total_se *= scale;
     st.relative_error = energy_sum > 0 ? std::sqrt(var_sum / energy_sum) : 0;
     st.cell_error.resize(cells);
     for (size_t c = 0; c < cells; ++c) st.cell_error[c] = float(std::sqrt(variance[c] / double(dirs)));

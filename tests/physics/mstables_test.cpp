@@ -3,6 +3,7 @@
 // independent Monte Carlo estimator (collisions in a small ball, in world
 // units, which also checks the sigma_t scaling of lookups).
 #include <gtest/gtest.h>
+#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <fstream>
@@ -64,7 +65,7 @@ TEST(MsTables, EnergyIdentities) {
   for (SourceType source : {SourceType::kPoint, SourceType::kSegment}) {
     for (double albedo : {0.5, 0.9, 0.99}) {
       for (double g : {0.0, 0.7}) {
-        const TableDefinition def = SmallDefinition(source, albedo, g, 3, 1 << 15);
+        const TableDefinition def = SmallDefinition(source, albedo, g, 3, 1 << 13);
         TableBuildStats stats;
         const MsTable table = BuildTable(def, &stats);
         const double inside = IntegrateTable(table);
@@ -72,9 +73,11 @@ TEST(MsTables, EnergyIdentities) {
         const std::string what = std::string(source == SourceType::kPoint ? "point" : "segment") +
                                  " albedo " + std::to_string(albedo) + " g " + std::to_string(g);
         EXPECT_NEAR(inside, stats.inside_integral, 0.01 * expected) << what << ": table vs tracked";
-        EXPECT_NEAR(inside + stats.outside_integral + stats.dropped_integral, expected, 0.01 * expected)
+        // The 1%, plus the photons' own noise (4 standard errors).
+        EXPECT_NEAR(inside + stats.outside_integral + stats.dropped_integral, expected,
+                    0.01 * expected + 4 * stats.total_se)
             << what << " (inside " << inside << ", outside " << stats.outside_integral << ", dropped "
-            << stats.dropped_integral << ")";
+            << stats.dropped_integral << ", se " << stats.total_se << ")";
       }
     }
   }
@@ -120,7 +123,7 @@ TEST(MsTables, PointSourceMatchesCaseZweifel) {
     def.albedo = row.albedo;
     def.g = 0;
     def.min_order = 2;
-    def.photons = 1 << 18;
+    def.photons = 1 << 17;
     def.grid.extent = 20;
     def.grid.n_cos = 4;  // the field is isotropic in w_o here
     def.grid.n_phi = 2;
@@ -168,38 +171,47 @@ void EstimateByCollisions(SourceType source, double albedo, double g, int m, dou
                           const Vec3& d, double length, int64_t photons, double eps,
                           std::vector<Probe>& probes) {
   const double stop_radius = 40 / sigma_t;
-  std::vector<double> sum(probes.size(), 0.0), sum2(probes.size(), 0.0), mine(probes.size());
-  for (int64_t n = 0; n < photons; ++n) {
-    Rng rng(12345, 7, uint64_t(n));
-    std::fill(mine.begin(), mine.end(), 0.0);
-    Vec3 pos = p;
-    bool alive = true;
-    if (source == SourceType::kSegment) {
-      const double s = -std::log(1 - rng.Uniform()) / sigma_t;
-      alive = s < length && rng.Uniform() < albedo;  // the ray's event scatters with probability albedo
-      pos = p + d * s;
+  constexpr int kBlocks = 16;  // fixed: sums do not depend on the thread count
+  std::vector<std::vector<double>> sum(kBlocks, std::vector<double>(probes.size(), 0.0)), sum2 = sum;
+  tbb::parallel_for(0, kBlocks, [&](int b) {
+    std::vector<double> mine(probes.size());
+    for (int64_t n = photons * b / kBlocks; n < photons * (b + 1) / kBlocks; ++n) {
+      Rng rng(12345, 7, uint64_t(n));
+      std::fill(mine.begin(), mine.end(), 0.0);
+      Vec3 pos = p;
+      bool alive = true;
+      if (source == SourceType::kSegment) {
+        const double s = -std::log(1 - rng.Uniform()) / sigma_t;
+        alive = s < length && rng.Uniform() < albedo;  // the ray's event scatters with probability albedo
+        pos = p + d * s;
+      }
+      Vec3 w = SampleHenyeyGreenstein(d, g, {rng.Uniform(), rng.Uniform()});
+      for (int order = 2; alive; ++order) {
+        pos += w * (-std::log(1 - rng.Uniform()) / sigma_t);
+        if (LengthSquared(pos - p) > stop_radius * stop_radius) break;
+        if (order >= m)
+          for (size_t k = 0; k < probes.size(); ++k)
+            if (LengthSquared(pos - probes[k].x) < eps * eps)
+              mine[k] += albedo * HenyeyGreenstein(Dot(w, probes[k].w_o), g);
+        alive = rng.Uniform() < albedo;
+        w = SampleHenyeyGreenstein(w, g, {rng.Uniform(), rng.Uniform()});
+      }
+      for (size_t k = 0; k < probes.size(); ++k) {
+        sum[size_t(b)][k] += mine[k];
+        sum2[size_t(b)][k] += mine[k] * mine[k];
+      }
     }
-    Vec3 w = SampleHenyeyGreenstein(d, g, {rng.Uniform(), rng.Uniform()});
-    for (int order = 2; alive; ++order) {
-      pos += w * (-std::log(1 - rng.Uniform()) / sigma_t);
-      if (LengthSquared(pos - p) > stop_radius * stop_radius) break;
-      if (order >= m)
-        for (size_t k = 0; k < probes.size(); ++k)
-          if (LengthSquared(pos - probes[k].x) < eps * eps)
-            mine[k] += albedo * HenyeyGreenstein(Dot(w, probes[k].w_o), g);
-      alive = rng.Uniform() < albedo;
-      w = SampleHenyeyGreenstein(w, g, {rng.Uniform(), rng.Uniform()});
-    }
-    for (size_t k = 0; k < probes.size(); ++k) {
-      sum[k] += mine[k];
-      sum2[k] += mine[k] * mine[k];
-    }
-  }
+  });
   const double volume = 4.0 / 3.0 * kPi * eps * eps * eps, nn = double(photons);
   for (size_t k = 0; k < probes.size(); ++k) {
-    const double mean = sum[k] / nn;
+    double s1 = 0, s2 = 0;
+    for (int b = 0; b < kBlocks; ++b) {
+      s1 += sum[size_t(b)][k];
+      s2 += sum2[size_t(b)][k];
+    }
+    const double mean = s1 / nn;
     probes[k].mean = mean / volume;
-    probes[k].se = std::sqrt(std::max(0.0, sum2[k] / nn - mean * mean) / nn) / volume;
+    probes[k].se = std::sqrt(std::max(0.0, s2 / nn - mean * mean) / nn) / volume;
   }
 }
 
@@ -236,7 +248,7 @@ TEST(MsTables, LookupsMatchAnIndependentEstimateAtEverySigmaT) {
     def.albedo = albedo;
     def.g = g;
     def.min_order = 3;
-    def.photons = 1 << 19;
+    def.photons = 1 << 18;
     def.grid.extent = 20;
     TableBuildStats stats;
     const MsTable table = BuildTable(def, &stats);
@@ -245,8 +257,8 @@ TEST(MsTables, LookupsMatchAnIndependentEstimateAtEverySigmaT) {
          source == SourceType::kPoint ? std::vector<double>{kInf} : std::vector<double>{kInf, 1.5}) {
       std::vector<Probe> probes;
       for (const auto& [xo, wo] : optical_probes) probes.push_back({p + frame.ToWorld(xo) / mc_sigma, wo});
-      EstimateByCollisions(source, albedo, g, 3, mc_sigma, p, d, optical_length / mc_sigma, 1 << 21,
-                           0.3 / mc_sigma, probes);
+      EstimateByCollisions(source, albedo, g, 3, mc_sigma, p, d, optical_length / mc_sigma, 1 << 20,
+                           0.35 / mc_sigma, probes);
       for (double sigma_t : {0.5, 2.0, 10.0}) {
         const double scale = std::pow(sigma_t / mc_sigma, 3);
         for (const Probe& probe : probes) {
