@@ -34,6 +34,7 @@ find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 
 configure_file(engine/util/version.h.in ${CMAKE_BINARY_DIR}/generated/engine/util/version.h @ONLY)
@@ -56,7 +57,7 @@ endif()
 target_include_directories(haze_core PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(haze_core PUBLIC
   TBB::tbb embree OpenEXR::OpenEXR nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11
-  assimp::assimp PkgConfig::XXHASH PkgConfig::STB)
+  assimp::assimp PkgConfig::XXHASH PkgConfig::ZSTD PkgConfig::STB)
 
 add_executable(haze jobs/main.cpp)
 target_link_libraries(haze PRIVATE haze_core)

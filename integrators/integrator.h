@@ -13,6 +13,8 @@
 
 namespace haze {
 
+class TableSet;
+
 struct Tile {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // half-open pixel rectangle
   int index = 0;                       // position in the pass's fixed tile order
@@ -31,6 +33,9 @@ struct RenderSettings {
   int min_order = 0;   // only paths with this many volume events or more contribute
   int max_order = -1;  // ... and at most this many (-1: no limit)
   int tile_size = 16;  // the pipeline's tiles: tile_size^2 pixels, row-major order
+  // Multiple-scattering tables of the scene's media, for integrators whose
+  // registry entry sets uses_ms_tables (built by the job's tables stage).
+  const TableSet* tables = nullptr;
   int NumTiles() const {
     return ((layout.width() + tile_size - 1) / tile_size) * ((layout.height() + tile_size - 1) / tile_size);
   }

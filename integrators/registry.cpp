@@ -9,6 +9,15 @@
 
 namespace haze {
 
+std::vector<ParamSpec> TableParams() {
+  using T = ParamSpec::Type;
+  return {
+      {"ms_order", T::kInt, "3", 2, 64, {}, "handover order m: the tables carry volume orders >= m"},
+      {"table_photons", T::kInt, "1048576", 1024, 1e9, {}, "photons per multiple-scattering table"},
+      {"table_tolerance", T::kReal, "0.01", 1e-4, 0.5, {}, "table compression error per cell, relative"},
+  };
+}
+
 std::vector<ParamSpec> CommonParams() {
   using T = ParamSpec::Type;
   return {
@@ -63,6 +72,10 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
     }
     for (auto& e : t) {
       auto common = CommonParams();
+      if (e.uses_ms_tables) {
+        const auto tables = TableParams();
+        common.insert(common.end(), tables.begin(), tables.end());
+      }
       e.params.insert(e.params.begin(), common.begin(), common.end());
     }
     return t;

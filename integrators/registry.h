@@ -61,6 +61,8 @@ IntegratorParams ResolveParams(const IntegratorEntry& entry,
                                const std::map<std::string, std::string>& overrides);
 /// Parameters shared by every integrator.
 std::vector<ParamSpec> CommonParams();
+/// Parameters of the tables stage, added to entries with uses_ms_tables.
+std::vector<ParamSpec> TableParams();
 /// Text for `haze list`.
 std::string DescribeIntegrators();
 

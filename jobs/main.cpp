@@ -1,4 +1,4 @@
-// haze command line: render, list, validate, diff.
+// haze command line: render, list, validate, diff, tables.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -14,6 +14,7 @@
 #include "integrators/registry.h"
 #include "jobs/metrics.h"
 #include "jobs/render_job.h"
+#include "jobs/tables_command.h"
 
 namespace {
 
@@ -87,12 +88,16 @@ int main(int argc, char** argv) {
   diff->add_option("reference", diff_b, "reference EXR")->required()->check(CLI::ExistingFile);
   diff->add_option("--layer", diff_layer, "layer to compare")->capture_default_str();
 
+  haze::TablesArgs tables;
+  haze::AddTablesCommand(app, tables);
+
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("[%H:%M:%S] [%^%l%$] %v");
   spdlog::set_level(quiet ? spdlog::level::warn
                           : (verbosity >= 2 ? spdlog::level::trace
                                             : (verbosity == 1 ? spdlog::level::debug : spdlog::level::info)));
 
+  if (*tables.group) return haze::RunTablesCommand(tables, quiet);
   try {
     if (*render) {
       if (spp == 0 && seconds == 0) throw std::invalid_argument("give a budget: --spp N or --time SEC");

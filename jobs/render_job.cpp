@@ -14,6 +14,7 @@
 #include "engine/util/progress.h"
 #include "engine/util/version.h"
 #include "integrators/registry.h"
+#include "mstables/table_set.h"
 
 namespace haze {
 
@@ -38,7 +39,8 @@ std::string UtcNow() {
 }
 
 nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const IntegratorParams& params,
-                           const Film& film, const PipelineStats& stats, int threads, bool final_output) {
+                           const Film& film, const PipelineStats& stats, int threads, bool final_output,
+                           const TableSet* tables) {
   const std::string params_text = params.ToJson().dump();
   nlohmann::json j;
   j["version"] = kVersion;
@@ -58,7 +60,8 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["wall_seconds"] = stats.render_seconds;
   j["cpu_seconds"] = stats.cpu_seconds;
   j["checkpoint_seconds"] = stats.checkpoint_seconds;
-  j["table_seconds"] = 0.0;
+  j["table_seconds"] = tables ? tables->seconds() : 0.0;
+  if (tables) j["tables"] = {{"built", tables->tables_built()}, {"from_cache", tables->tables_loaded()}};
   j["threads"] = threads;
   j["interrupted"] = stats.cancelled;
   j["complete"] = final_output;
@@ -107,6 +110,23 @@ RenderResult RunRender(const RenderRequest& req) {
   settings.layout = FilmLayout(scene->camera.width, scene->camera.height, req.order_layers);
   settings.min_order = params.Int("min_order");
   settings.max_order = params.Int("max_order");
+
+  // The tables stage: once, before the first pass, timed apart.
+  std::unique_ptr<TableSet> tables;
+  if (entry.uses_ms_tables) {
+    TableOptions table_options;
+    table_options.min_order = params.Int("ms_order");
+    table_options.photons = params.Int("table_photons");
+    table_options.tolerance = params.Real("table_tolerance");
+    table_options.seed = req.seed;
+    TableCache cache(DefaultTableCacheDir());
+    ProgressBar table_bar("tables", req.progress);
+    tables = std::make_unique<TableSet>(*scene, table_options, cache, [&](int64_t done, int64_t total) {
+      table_bar.Update(double(done) / double(total), std::to_string(done) + " photons");
+    });
+    table_bar.Finish(std::to_string(tables->num_tables()) + " tables");
+    settings.tables = tables.get();
+  }
   auto integrator = entry.factory(*scene, settings, params);
 
   Film film(settings.layout);
@@ -125,7 +145,7 @@ RenderResult RunRender(const RenderRequest& req) {
     bar.Update(fraction, std::to_string(s.passes) + " passes");
   };
   auto checkpoint = [&](const Film& f, const PipelineStats& s) {
-    WriteOutputs(req, f, MakeSidecar(req, *scene, params, f, s, threads, false));
+    WriteOutputs(req, f, MakeSidecar(req, *scene, params, f, s, threads, false, tables.get()));
     spdlog::debug("checkpoint at {} passes", s.passes);
   };
 
@@ -135,7 +155,8 @@ RenderResult RunRender(const RenderRequest& req) {
   if (result.stats.cancelled)
     spdlog::warn("interrupted after {} passes; writing what is complete", film.passes());
 
-  result.sidecar = MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled);
+  result.sidecar =
+      MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled, tables.get());
   WriteOutputs(req, film, result.sidecar);
   result.exr_path = req.output;
   result.json_path = SidecarPath(req.output);

@@ -1,5 +1,6 @@
 #include "integrators/bdpt/bdpt.h"
 
+#include <array>
 #include <stdexcept>
 
 #include "integrators/common/media_sampling.h"
@@ -13,6 +14,31 @@ constexpr uint64_t kLightStreamBit = uint64_t(1) << 62;
 struct BdptState final : PassState {
   std::vector<std::vector<BdptIntegrator::Splat>> tiles;  // t = 1 splats, per tile
 };
+
+// The media a segment between two vertices crosses, in order (vacuum parts
+// left out: their free-flight density is 1).
+struct Segment {
+  struct Piece {
+    const Medium* medium;
+    double length;
+  };
+  std::array<Piece, 64> pieces;
+  int count = 0;
+  void Add(const Medium* m, double length) {
+    if (count < int(pieces.size())) pieces[size_t(count++)] = {m, length};
+  }
+  // Density of free-flight sampling over the segment toward its end (or,
+  // reversed, toward its start), ending with an event when that end is a
+  // medium vertex and passing through otherwise.
+  double Density(bool toward_end, bool end_is_medium) const {
+    double d = 1;
+    for (int k = 0; k < count; ++k) {
+      const bool at_end = toward_end ? k == count - 1 : k == 0;
+      d *= FreeFlightDensity(*pieces[size_t(k)].medium, pieces[size_t(k)].length, at_end && end_is_medium);
+    }
+    return d;
+  }
+};
 }  // namespace
 
 struct BdptIntegrator::Vertex {
@@ -24,6 +50,9 @@ struct BdptIntegrator::Vertex {
   Vec3 n;  // surface: modelled normal; area light: emitting side; zero otherwise
   RGB beta;
   double pdf_fwd = 0, pdf_rev = 0;  // area (oriented points) or volume (others) measure
+  // Free-flight density of reaching this vertex from the next one on its
+  // subpath (the reverse walk over that segment), part of pdf_rev.
+  double flight_rev = 1;
   int shape = -1, light = -1;
   double g = 0;   // medium vertices
   int order = 0;  // medium vertices on this subpath up to and including this one
@@ -181,6 +210,15 @@ int BdptIntegrator::RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack st
                                Rng& rng, std::vector<Vertex>& path, int max_vertices) const {
   const double beta_start = beta.MaxComponent();
   double pdf_fwd_dir = pdf_dir;
+  Segment segment;  // from the last vertex
+  // Free-flight densities of the segment just closed by the new vertex v:
+  // forward into v's pdf_fwd, reverse into its predecessor's pdf_rev.
+  auto close_segment = [&](Vertex& v) {
+    Vertex& prev = path.back();
+    v.pdf_fwd *= segment.Density(true, v.type == Vertex::Type::kMedium);
+    prev.flight_rev = segment.Density(false, prev.type == Vertex::Type::kMedium);
+    segment.count = 0;
+  };
   while (int(path.size()) < max_vertices) {
     SurfaceHit hit;
     const bool found = scene_.Intersect(ray, &hit);
@@ -188,6 +226,7 @@ int BdptIntegrator::RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack st
     if (medium_index >= 0) {
       const Medium& medium = scene_.media[size_t(medium_index)];
       const FreeFlight flight = SampleFreeFlight(medium, found ? hit.t : kInf, rng);
+      if (flight.scattered || found) segment.Add(&medium, flight.scattered ? flight.t : hit.t);
       beta *= flight.weight;
       if (beta.IsBlack()) break;
       if (flight.scattered) {
@@ -199,11 +238,13 @@ int BdptIntegrator::RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack st
         v.stack = stack;
         v.order = path.back().order + 1;
         v.pdf_fwd = ConvertDensity(pdf_fwd_dir, path.back(), v);
+        close_segment(v);
         path.push_back(v);
         if (OrderBeyondRange(v.order)) break;
         const Vec3 wi = SampleHenyeyGreenstein(ray.d, medium.g, {rng.Uniform(), rng.Uniform()});
         pdf_fwd_dir = HenyeyGreenstein(Dot(ray.d, wi), medium.g);  // also the reverse density
-        path[path.size() - 2].pdf_rev = ConvertDensity(pdf_fwd_dir, path.back(), path[path.size() - 2]);
+        Vertex& prev = path[path.size() - 2];
+        prev.pdf_rev = ConvertDensity(pdf_fwd_dir, path.back(), prev) * prev.flight_rev;
         ray = Ray{v.p, wi, kInf};
         if (int(path.size()) - 1 >= rr_depth_ &&
             !SurviveRussianRoulette(beta.MaxComponent() / beta_start, rng, beta))
@@ -229,6 +270,7 @@ int BdptIntegrator::RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack st
     v.order = path.back().order;
     v.delta = IsSpecular(material);
     v.pdf_fwd = ConvertDensity(pdf_fwd_dir, path.back(), v);
+    close_segment(v);
     path.push_back(v);
     const Vec3 wo = -ray.d;
     const double u_lobe = rng.Uniform();
@@ -241,7 +283,8 @@ int BdptIntegrator::RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack st
       pdf_fwd_dir = bs->pdf;
       pdf_rev_dir = PdfBsdf(material, bs->wi, wo, hit.n);
     }
-    path[path.size() - 2].pdf_rev = ConvertDensity(pdf_rev_dir, path.back(), path[path.size() - 2]);
+    Vertex& prev = path[path.size() - 2];
+    prev.pdf_rev = ConvertDensity(pdf_rev_dir, path.back(), prev) * prev.flight_rev;
     beta *= bs->weight;
     if (beta.IsBlack()) break;
     if (bs->transmitted) stack.Cross(scene_, hit.shape, hit.n, bs->wi);
@@ -294,7 +337,7 @@ int BdptIntegrator::LightSubpath(Rng& rng, std::vector<Vertex>& path) const {
 }
 
 double BdptIntegrator::MisWeight(std::vector<Vertex>& light, std::vector<Vertex>& camera,
-                                 const Vertex* sampled, int s, int t) const {
+                                 const Vertex* sampled, int s, int t, const ConnectionDensities& conn) const {
   if (s + t == 2) return 1;
   // The strategy's sampled endpoint replaces the subpath's own (s = 1, t = 1).
   Vertex saved_end;
@@ -319,19 +362,20 @@ double BdptIntegrator::MisWeight(std::vector<Vertex>& light, std::vector<Vertex>
   const double old_qs = qs ? qs->pdf_rev : 0, old_qsm = qs_minus ? qs_minus->pdf_rev : 0;
 
   // Densities of the connection vertices as the other side would sample them.
-  if (pt) pt->pdf_rev = s > 0 ? Pdf(*qs, qs_minus, *pt) : LightOriginPdf(*pt);
+  if (pt) pt->pdf_rev = s > 0 ? Pdf(*qs, qs_minus, *pt) * conn.toward_camera_end : LightOriginPdf(*pt);
   if (pt_minus) {
     if (s > 0) {
-      pt_minus->pdf_rev = Pdf(*pt, qs, *pt_minus);
+      pt_minus->pdf_rev = Pdf(*pt, qs, *pt_minus) * pt_minus->flight_rev;
     } else {  // pt is on an emitter: its emission density toward pt_minus
       const Shape& shape = scene_.shapes[size_t(pt->shape)];
       const Vec3 emit_n = shape.emit_front ? pt->n : -pt->n;
       pt_minus->pdf_rev =
-          ConvertDensity(CosineHemispherePdf(Dot(emit_n, Normalize(pt_minus->p - pt->p))), *pt, *pt_minus);
+          ConvertDensity(CosineHemispherePdf(Dot(emit_n, Normalize(pt_minus->p - pt->p))), *pt, *pt_minus) *
+          pt_minus->flight_rev;
     }
   }
-  if (qs) qs->pdf_rev = Pdf(*pt, pt_minus, *qs);
-  if (qs_minus) qs_minus->pdf_rev = Pdf(*qs, pt, *qs_minus);
+  if (qs) qs->pdf_rev = Pdf(*pt, pt_minus, *qs) * conn.toward_light_end;
+  if (qs_minus) qs_minus->pdf_rev = Pdf(*qs, pt, *qs_minus) * qs_minus->flight_rev;
 
   auto remap = [&](double pdf) {
     const double x = pdf != 0 ? pdf : 1.0;
@@ -364,10 +408,48 @@ double BdptIntegrator::MisWeight(std::vector<Vertex>& light, std::vector<Vertex>
 }
 
 double BdptIntegrator::Weight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled,
-                              int s, int t) const {
+                              int s, int t, const ConnectionDensities& conn) const {
   // A strategy chosen on its own is an unbiased estimator of its path class.
   if (only_s_ >= 0 || only_t_ >= 0) return 1;
-  return MisWeight(light, camera, sampled, s, t);
+  return MisWeight(light, camera, sampled, s, t, conn);
+}
+
+RGB BdptIntegrator::ConnectionTransmittance(const Ray& ray, MediumStack stack, bool from_medium_vertex,
+                                            bool to_medium_vertex, ConnectionDensities* conn,
+                                            bool from_light_side) const {
+  // As ShadowTransmittance, collecting the media crossed for the densities.
+  RGB tr(1.0);
+  Segment segment;
+  Vec3 origin = ray.o;
+  double distance = ray.tmax;
+  bool open = true;
+  for (int crossing = 0; crossing < 64 && open; ++crossing) {
+    SurfaceHit hit;
+    const bool found = scene_.Intersect(Ray{origin, ray.d, distance}, &hit);
+    const double seg = found ? hit.t : distance;
+    const int medium = stack.Current();
+    if (medium >= 0) {
+      tr *= scene_.media[size_t(medium)].Transmittance(seg);
+      segment.Add(&scene_.media[size_t(medium)], seg);
+    }
+    if (tr.IsBlack()) return tr;
+    if (!found) {
+      open = false;
+      break;
+    }
+    if (scene_.MaterialAt(hit).type != MaterialType::kNull) return RGB(0);
+    stack.Cross(scene_, hit.shape, hit.n, ray.d);
+    const double eps = SurfaceEpsilon(hit.p);
+    origin = hit.p + ray.d * eps;
+    distance -= hit.t + eps;
+    if (distance <= 0) open = false;
+  }
+  if (open) return RGB(0);
+  const double toward_to = segment.Density(true, to_medium_vertex);
+  const double toward_from = segment.Density(false, from_medium_vertex);
+  conn->toward_light_end = from_light_side ? toward_from : toward_to;
+  conn->toward_camera_end = from_light_side ? toward_to : toward_from;
+  return tr;
 }
 
 void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Subpaths& paths,
@@ -389,6 +471,7 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
       RGB value;
       int order = 0;
       Vertex sampled;
+      ConnectionDensities conn;  // free-flight densities over the connection (none for s = 0)
       if (s == 0) {
         // The camera subpath reached an emitter.
         const Vertex& pt = cam[size_t(t - 1)];
@@ -414,13 +497,14 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
         }
         if (f.IsBlack()) continue;
         const Vec3 origin = qs.oriented() ? OffsetRayOrigin(qs.p, qs.n, c.wi) : qs.p;
-        const RGB tr = ShadowTransmittance(scene_, origin, c.wi, c.distance, qs.stack);
+        const RGB tr = ConnectionTransmittance(Ray{origin, c.wi, c.distance}, qs.stack,
+                                               qs.type == Vertex::Type::kMedium, false, &conn, true);
         if (tr.IsBlack()) continue;
         value = f * tr * (c.importance / paths_per_pass);
         order = qs.order;
         sampled = cam[0];
         if (!OrderInRange(order)) continue;
-        const RGB v = value * Weight(lig, cam, &sampled, s, t);
+        const RGB v = value * Weight(lig, cam, &sampled, s, t, conn);
         if (v.IsFinite()) splats.push_back({c.pixel, order, v});
         continue;
       } else if (s == 1) {
@@ -437,7 +521,8 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
         const Vec3 origin = pt.oriented() ? OffsetRayOrigin(pt.p, pt.n, ls.wi) : pt.p;
         const Ray shadow =
             ls.delta ? Ray{origin, ls.wi, ls.distance} : ShadowRayBetween(pt.p, pt.n, ls.p, ls.n);
-        const RGB tr = ShadowTransmittance(scene_, shadow.o, shadow.d, shadow.tmax, pt.stack);
+        const RGB tr =
+            ConnectionTransmittance(shadow, pt.stack, pt.type == Vertex::Type::kMedium, false, &conn, false);
         if (tr.IsBlack()) continue;
         value = pt.beta * f * tr * ls.radiance / (ls.pdf * light_select_pdf_);
         order = pt.order;
@@ -465,13 +550,14 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
         const RGB fc = Scatter(pt, cam[size_t(t - 2)], -w) * (pt.oriented() ? std::abs(Dot(w, pt.n)) : 1.0);
         if (fl.IsBlack() || fc.IsBlack()) continue;
         const Ray shadow = ShadowRayBetween(qs.p, qs.n, pt.p, pt.n);
-        const RGB tr = ShadowTransmittance(scene_, shadow.o, shadow.d, shadow.tmax, qs.stack);
+        const RGB tr = ConnectionTransmittance(shadow, qs.stack, qs.type == Vertex::Type::kMedium,
+                                               pt.type == Vertex::Type::kMedium, &conn, true);
         if (tr.IsBlack()) continue;
         value = qs.beta * fl * tr * fc * pt.beta / (dist * dist);
         order = qs.order + pt.order;
       }
       if (!OrderInRange(order) || value.IsBlack()) continue;
-      const RGB v = value * Weight(lig, cam, &sampled, s, t);
+      const RGB v = value * Weight(lig, cam, &sampled, s, t, conn);
       if (v.IsFinite()) image.AddContribution(pixel, order, v);
     }
   }

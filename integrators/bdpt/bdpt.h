@@ -18,9 +18,11 @@
 // Surface and medium vertices both connect; connections cross index-matched
 // boundaries with transmittance, smooth dielectrics block them, and
 // specular vertices are never connection ends. MIS weights follow Veach's
-// ratio walk over area/volume-measure densities; free-flight densities are
-// left out of the weights (as in pbrt-v3): the weights still sum to one over
-// the strategies, so the estimate stays unbiased.
+// ratio walk over area/volume-measure densities that include the free-flight
+// densities of every segment in both directions (the one-sample spectral
+// mixture: an event density at medium vertices, a pass probability through
+// to surfaces), so in dense media a connection between nearby medium
+// vertices yields to the free flight that samples them better.
 //
 // Splats of the t = 1 strategy are kept per tile and added in tile order in
 // FinishPass: the image does not depend on the thread count.
@@ -67,10 +69,17 @@ class BdptIntegrator final : public Integrator {
   double CameraPdfDir(const Vec3& w) const;
   double LightOriginPdf(const Vertex& v) const;
   RGB Scatter(const Vertex& v, const Vertex& prev, const Vec3& w_next) const;
+  // Free-flight densities over a connection segment, for the MIS weights:
+  // of reaching its light-side end from the camera side, and the reverse.
+  struct ConnectionDensities {
+    double toward_light_end = 1, toward_camera_end = 1;
+  };
+  RGB ConnectionTransmittance(const Ray& ray, MediumStack stack, bool from_medium_vertex,
+                              bool to_medium_vertex, ConnectionDensities* conn, bool from_light_side) const;
   double MisWeight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s,
-                   int t) const;
-  double Weight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s,
-                int t) const;
+                   int t, const ConnectionDensities& conn) const;
+  double Weight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s, int t,
+                const ConnectionDensities& conn) const;
 
   int max_depth_;
   int rr_depth_;

@@ -42,6 +42,16 @@ inline FreeFlight SampleFreeFlight(const Medium& m, double tmax, Rng& rng) {
   return f;
 }
 
+/// The density with which SampleFreeFlight produces its outcome over a
+/// flight of length t: an event at t (per unit length) or passing beyond t
+/// (a probability). Bidirectional MIS needs it for both directions of a
+/// segment.
+inline double FreeFlightDensity(const Medium& m, double t, bool scattered) {
+  const RGB tr = m.Transmittance(t);
+  if (m.sigma_t.IsGray()) return scattered ? m.sigma_t.r * tr.r : tr.r;
+  return scattered ? (m.sigma_t * tr).Average() : tr.Average();
+}
+
 /// Transmittance from `origin` (in the medium given by `stack`) along unit
 /// `dir` over `distance` (may be infinite): index-matched boundaries are
 /// crossed, any other surface blocks. Returns black when blocked.

@@ -15,6 +15,7 @@
 #include "engine/core/rng.h"
 #include "engine/core/sampling.h"
 #include "mstables/table_builder.h"
+#include "mstables/table_codec.h"
 
 namespace haze::test {
 namespace {
@@ -279,6 +280,47 @@ TEST(MsTables, LookupsMatchAnIndependentEstimateAtEverySigmaT) {
       }
     }
   }
+}
+
+TEST(MsTables, CompressionStaysWithinItsStatedError) {
+  // Encoded and decoded, the table differs from the original by exactly the
+  // RMS error the encoder reports, and that is within the tolerance; random
+  // lookups move by no more either.
+  TableDefinition def;
+  def.albedo = 0.95;
+  def.g = 0.6;
+  def.photons = 1 << 15;
+  def.grid.extent = 10;
+  TableBuildStats stats;
+  const MsTable table = BuildTable(def, &stats);
+  for (double tolerance : {0.003, 0.01, 0.05}) {
+    const EncodedTable enc = EncodeTable(table, tolerance);
+    const MsTable back = DecodeTable(def, enc.bytes);
+    double err2 = 0, value2 = 0;
+    for (size_t i = 0; i < table.values().size(); ++i) {
+      const double d = double(back.values()[i]) - table.values()[i];
+      err2 += d * d;
+      value2 += double(table.values()[i]) * table.values()[i];
+    }
+    const double rms = std::sqrt(err2 / value2);
+    EXPECT_NEAR(rms, enc.rms_relative_error, 1e-4 * enc.rms_relative_error + 1e-7);
+    EXPECT_LE(enc.rms_relative_error, tolerance);
+    EXPECT_LT(enc.bytes.size(), table.values().size() * sizeof(float));
+    Rng rng(3, 0, 0);
+    double lookup_err2 = 0, lookup2 = 0;
+    for (int k = 0; k < 2000; ++k) {
+      const double rho = 4 * rng.Uniform(), z = 8 * rng.Uniform() - 4;
+      const double c = 2 * rng.Uniform() - 1, phi = kPi * rng.Uniform();
+      const double a = table.Evaluate(rho, z, c, phi), b = back.Evaluate(rho, z, c, phi);
+      lookup_err2 += (a - b) * (a - b);
+      lookup2 += a * a;
+    }
+    EXPECT_LE(std::sqrt(lookup_err2 / lookup2), tolerance) << "tolerance " << tolerance;
+  }
+  // Noise is not worth keeping: with the statistical errors as a floor the
+  // encoding only gets smaller.
+  EXPECT_LE(EncodeTable(table, 0.01, &stats.cell_error).bytes.size(), EncodeTable(table, 0.01).bytes.size());
+  EXPECT_THROW(DecodeTable(def, std::vector<uint8_t>(10, 0)), std::runtime_error);
 }
 
 }  // namespace

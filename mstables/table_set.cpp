@@ -1,0 +1,77 @@
+#include "mstables/table_set.h"
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+#include <tuple>
+
+#include <spdlog/spdlog.h>
+
+namespace haze {
+
+double MediumChord(const Scene& scene, int medium) {
+  if (medium == scene.camera_medium) return Length(scene.bounds.Diagonal());
+  Bounds3 b;
+  for (const Shape& s : scene.shapes)
+    if (s.interior_medium == medium) b.Extend(s.Bounds());
+  return b.Empty() ? 0.0 : Length(b.Diagonal());
+}
+
+double RoundedExtent(double optical_chord) {
+  constexpr double kMax = 256;
+  double step = 1;
+  while (step < kMax) {
+    if (optical_chord <= step) return step;
+    if (optical_chord <= 1.5 * step) return 1.5 * step;
+    step *= 2;
+  }
+  return kMax;
+}
+
+TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& cache,
+                   const TableProgress& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  media_.resize(scene.media.size());
+  using Key = std::tuple<int, double, double, double>;  // source, albedo, g, extent
+  std::map<Key, std::shared_ptr<const MsTable>> shared;
+  for (size_t m = 0; m < scene.media.size(); ++m) {
+    const Medium& medium = scene.media[m];
+    const double chord = MediumChord(scene, int(m));
+    for (int c = 0; c < 3; ++c) {
+      if (!(medium.sigma_s[c] > 0)) continue;
+      if (!(medium.sigma_a[c] > 0))
+        throw std::invalid_argument("medium \"" + medium.name + "\" has no absorption in channel " +
+                                    std::to_string(c) +
+                                    ": multiple-scattering tables need albedo < 1 (an infinite non-absorbing "
+                                    "medium has no finite field)");
+      const double albedo = medium.sigma_s[c] / medium.sigma_t[c];
+      const double extent = RoundedExtent(chord * medium.sigma_t[c]);
+      for (SourceType source : {SourceType::kPoint, SourceType::kSegment}) {
+        const Key key{int(source), albedo, medium.g, extent};
+        auto& slot = shared[key];
+        if (!slot) {
+          TableDefinition def;
+          def.source = source;
+          def.albedo = albedo;
+          def.g = medium.g;
+          def.min_order = options.min_order;
+          def.photons = options.photons;
+          def.seed = options.seed;
+          def.grid = options.grid;
+          def.grid.extent = extent;
+          bool built = false;
+          slot = std::make_shared<const MsTable>(cache.GetOrBuild(def, options.tolerance, &built, progress));
+          (built ? built_ : loaded_)++;
+          spdlog::info("{} table for medium \"{}\" channel {} (albedo {:.4g}, g {}, m {}, extent {} mfp): {}",
+                       source == SourceType::kPoint ? "point" : "segment", medium.name, c, albedo, medium.g,
+                       options.min_order, extent, built ? "built" : "from cache");
+        }
+        (source == SourceType::kPoint ? media_[m].point : media_[m].segment)[size_t(c)] = slot;
+      }
+    }
+  }
+  seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace haze

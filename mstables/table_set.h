@@ -1,0 +1,65 @@
+// The multiple-scattering tables one job needs (the pipeline's `tables`
+// stage, run once before the first pass and timed apart from rendering).
+// For every scattering medium of the scene and every colour channel: the
+// point and segment tables of that channel's (albedo, g) at the job's
+// handover order m, reaching as far as light can travel inside the medium
+// (PHYSICS.md, "Extent and resolution follow the scene"): the largest chord
+// of the medium's shapes, in that channel's mean free paths, rounded up to a
+// coarse ladder so that nearby scenes share cache entries. Channels (and
+// media) with equal definitions share one table; gray media need one.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/scene/scene.h"
+#include "mstables/table_cache.h"
+
+namespace haze {
+
+struct TableOptions {
+  int min_order = 3;  // m: the tables carry orders >= m
+  int64_t photons = int64_t(1) << 20;
+  uint64_t seed = 1;
+  double tolerance = 0.01;  // codec error per cell, relative
+  TableGrid grid;           // resolution; the extent is set per medium and channel
+};
+
+struct MediumTables {
+  // Per channel; null where the channel does not scatter.
+  std::array<std::shared_ptr<const MsTable>, 3> point, segment;
+};
+
+class TableSet {
+ public:
+  /// Throws std::invalid_argument for a scattering medium without absorption
+  /// in some channel (albedo 1: an infinite medium's field has no finite
+  /// table).
+  TableSet(const Scene& scene, const TableOptions& options, TableCache& cache,
+           const TableProgress& progress = {});
+
+  const MediumTables& ForMedium(int medium) const { return media_[size_t(medium)]; }
+  double seconds() const { return seconds_; }
+  int tables_built() const { return built_; }
+  int tables_loaded() const { return loaded_; }
+  /// Distinct tables (after sharing).
+  int num_tables() const { return built_ + loaded_; }
+
+ private:
+  std::vector<MediumTables> media_;
+  double seconds_ = 0;
+  int built_ = 0, loaded_ = 0;
+};
+
+/// Largest chord of the region a medium fills, in scene units: the diagonal
+/// of the bounds of the shapes holding it (of the whole scene for the
+/// medium around the camera). 0 if no shape holds it.
+double MediumChord(const Scene& scene, int medium);
+
+/// The table extent, in mean free paths, for a chord of `optical_chord`:
+/// rounded up to 1, 1.5, 2, 3, 4, 6, 8, ... and clamped to [1, 256].
+double RoundedExtent(double optical_chord);
+
+}  // namespace haze
