@@ -141,7 +141,7 @@ int RunBuild(const TablesArgs& a, bool quiet) {
       PrintBuild(def, stats);
       std::fflush(stdout);
       const auto start = std::chrono::steady_clock::now();
-      const EncodedTable encoded = EncodeTable(table, a.tolerance, &stats.cell_error);
+      const EncodedTable encoded = EncodeTable(table, a.tolerance);  // within tolerance of the table itself
       const double encode_seconds = Seconds(start);
       WriteTableFile(path, table, stats, encoded, a.tolerance);
       std::printf("  timing     encoded in %.2f s, compressed and written in %.2f s\n", encode_seconds,

@@ -17,7 +17,7 @@
 namespace haze {
 
 namespace {
-constexpr int kBlocks = 8;                // fixed: the split does not follow the thread count
+constexpr int kBlocks = 8;  // fixed: the split does not follow the thread count
 // Russian roulette at every event once the weight drops below this. At 1
 // that is analog absorption (survival = albedo): at albedo 0.99, g = 0.7 it
 // gave the same per-cell error as a 0.05 threshold from 3.5x fewer flights.
@@ -29,6 +29,25 @@ struct Block {
   double inside = 0, outside = 0, dropped = 0;  // sums of weight * length (no factor)
 };
 
+// The photon's own stream: SplitMix64 (Steele et al. 2014) seeded from the
+// project's counter-based Philox stream of (seed, source, photon). Philox
+// per draw cost a quarter of the tracer's instructions; the seed keeps every
+// photon's sequence fixed whatever thread traces it.
+class PhotonRng {
+ public:
+  explicit PhotonRng(uint64_t seed) : state_(seed) {}
+  double Uniform() {
+    uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return double(z >> 11) * 0x1.0p-53;
+  }
+
+ private:
+  uint64_t state_;
+};
+
 class Tracer {
  public:
   explicit Tracer(const TableDefinition& def)
@@ -38,7 +57,7 @@ class Tracer {
   }
 
   void Trace(int64_t photon, Block& block) {
-    Rng rng(def_.seed, def_.source == SourceType::kPoint ? 0 : 1, uint64_t(photon));
+    PhotonRng rng(Rng(def_.seed, def_.source == SourceType::kPoint ? 0 : 1, uint64_t(photon)).NextU64());
     Vec3 pos;
     double weight = 1;
     if (def_.source == SourceType::kSegment) {

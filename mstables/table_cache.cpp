@@ -42,7 +42,8 @@ MsTable TableCache::GetOrBuild(const TableDefinition& def, double tolerance, boo
   spdlog::debug("table cache: building {}", path);
   TableBuildStats stats;
   const MsTable fresh = BuildTable(def, &stats, progress);
-  const EncodedTable encoded = EncodeTable(fresh, tolerance, &stats.cell_error);
+  const EncodedTable encoded =
+      EncodeTable(fresh, tolerance);  // error against the table itself, no noise floor
   WriteTableFile(path, fresh, stats, encoded, tolerance);
   if (built) *built = true;
   // Read back what was written: the same values a later hit returns, and a

@@ -30,10 +30,10 @@ void BM_TableBuild(benchmark::State& state, haze::SourceType source, double albe
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 
-BENCHMARK_CAPTURE(BM_TableBuild, point_a0 .99_g0, haze::SourceType::kPoint, 0.99, 0.0)
+BENCHMARK_CAPTURE(BM_TableBuild, point_albedo099_g0, haze::SourceType::kPoint, 0.99, 0.0)
     ->Arg(1 << 17)
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_TableBuild, segment_a0 .99_g0, haze::SourceType::kSegment, 0.99, 0.0)
+BENCHMARK_CAPTURE(BM_TableBuild, segment_albedo099_g0, haze::SourceType::kSegment, 0.99, 0.0)
     ->Arg(1 << 17)
     ->Unit(benchmark::kMillisecond);
 

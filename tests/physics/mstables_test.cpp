@@ -3,6 +3,7 @@
 // independent Monte Carlo estimator (collisions in a small ball, in world
 // units, which also checks the sigma_t scaling of lookups).
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
 #include <cmath>
@@ -280,6 +281,17 @@ TEST(MsTables, LookupsMatchAnIndependentEstimateAtEverySigmaT) {
       }
     }
   }
+}
+
+TEST(MsTables, SameTableForAnyThreadCount) {
+  // Photons go to a fixed number of blocks summed in block order.
+  const TableDefinition def = SmallDefinition(SourceType::kSegment, 0.9, 0.4, 3, 1 << 12);
+  std::vector<float> values[2];
+  for (int threads : {1, 2}) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
+    values[threads - 1] = BuildTable(def).values();
+  }
+  EXPECT_EQ(values[0], values[1]);
 }
 
 TEST(MsTables, CompressionStaysWithinItsStatedError) {
