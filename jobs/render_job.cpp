@@ -63,6 +63,7 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["table_seconds"] = tables ? tables->seconds() : 0.0;
   if (tables) j["tables"] = {{"built", tables->tables_built()}, {"from_cache", tables->tables_loaded()}};
   j["threads"] = threads;
+  j["discarded_samples"] = film.discarded();  // NaN/Inf contributions left out of the image
   j["interrupted"] = stats.cancelled;
   j["complete"] = final_output;
   j["written_at"] = UtcNow();
@@ -154,6 +155,9 @@ RenderResult RunRender(const RenderRequest& req) {
   bar.Finish(std::to_string(result.stats.passes) + " passes");
   if (result.stats.cancelled)
     spdlog::warn("interrupted after {} passes; writing what is complete", film.passes());
+  if (film.discarded() > 0)
+    spdlog::warn("{} non-finite (NaN/Inf) contributions were discarded; the sidecar records the count",
+                 film.discarded());
 
   result.sidecar =
       MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled, tables.get());

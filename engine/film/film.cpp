@@ -19,9 +19,20 @@ std::string FilmLayout::LayerName(int layer) const {
 }
 
 PassImage::PassImage(const FilmLayout& layout)
-    : layout_(layout), values_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3, 0.0f) {}
+    : layout_(layout),
+      values_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3, 0.0f),
+      discarded_(size_t(layout.num_pixels()), 0) {}
 
-void PassImage::Clear() { std::fill(values_.begin(), values_.end(), 0.0f); }
+void PassImage::Clear() {
+  std::fill(values_.begin(), values_.end(), 0.0f);
+  std::fill(discarded_.begin(), discarded_.end(), 0u);
+}
+
+int64_t PassImage::Discarded() const {
+  int64_t n = 0;
+  for (uint32_t d : discarded_) n += d;
+  return n;
+}
 
 Film::Film(const FilmLayout& layout)
     : layout_(layout),
@@ -36,6 +47,7 @@ void Film::AddPass(const PassImage& pass) {
     sum_[i] += x;
     sum_sq_[i] += x * x;
   }
+  discarded_ += pass.Discarded();
   ++passes_;
 }
 
@@ -48,6 +60,7 @@ void Film::Merge(const Film& other) {
     sum_sq_[i] += other.sum_sq_[i];
   }
   passes_ += other.passes_;
+  discarded_ += other.discarded_;
 }
 
 RGB Film::Mean(int layer, int pixel) const {

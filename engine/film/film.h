@@ -46,11 +46,19 @@ class PassImage {
   const FilmLayout& layout() const { return layout_; }
   void Clear();
   /// Adds a path contribution of the given scattering order at a pixel
-  /// (to its order layer and to color).
+  /// (to its order layer and to color). A NaN or infinite contribution is
+  /// not added but counted (per pixel, so tiles stay race-free): the job
+  /// reports how many it discarded, never silently.
   void AddContribution(int pixel, int order, const RGB& value) {
+    if (!value.IsFinite()) {
+      ++discarded_[size_t(pixel)];
+      return;
+    }
     Add(pixel, kColorLayer, value);
     Add(pixel, layout_.OrderLayer(order), value);
   }
+  /// Non-finite contributions discarded in this pass.
+  int64_t Discarded() const;
   void Add(int pixel, int layer, const RGB& value) {
     float* v = &values_[(size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3];
     v[0] += float(value.r);
@@ -62,6 +70,7 @@ class PassImage {
  private:
   FilmLayout layout_;
   std::vector<float> values_;
+  std::vector<uint32_t> discarded_;  // per pixel
 };
 
 class Film {
@@ -78,6 +87,9 @@ class Film {
   /// Adds another film's sums (shard merge); exact when both hold disjoint passes.
   void Merge(const Film& other);
 
+  /// Non-finite contributions the passes discarded (see PassImage).
+  int64_t discarded() const { return discarded_; }
+
   RGB Mean(int layer, int pixel) const;
   /// Estimated variance of the pixel mean (sample variance over passes / passes).
   RGB VarianceOfMean(int layer, int pixel) const;
@@ -89,6 +101,7 @@ class Film {
  private:
   FilmLayout layout_;
   int64_t passes_ = 0;
+  int64_t discarded_ = 0;
   std::vector<double> sum_, sum_sq_;  // [layer][pixel][channel]
 };
 

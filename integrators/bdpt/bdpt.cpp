@@ -505,7 +505,7 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
         sampled = cam[0];
         if (!OrderInRange(order)) continue;
         const RGB v = value * Weight(lig, cam, &sampled, s, t, conn);
-        if (v.IsFinite()) splats.push_back({c.pixel, order, v});
+        splats.push_back({c.pixel, order, v});  // non-finite ones are counted when added
         continue;
       } else if (s == 1) {
         // Next-event estimation from the camera vertex.
@@ -558,7 +558,7 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
       }
       if (!OrderInRange(order) || value.IsBlack()) continue;
       const RGB v = value * Weight(lig, cam, &sampled, s, t, conn);
-      if (v.IsFinite()) image.AddContribution(pixel, order, v);
+      image.AddContribution(pixel, order, v);
     }
   }
 }

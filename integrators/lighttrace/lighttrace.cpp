@@ -97,7 +97,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
     const RGB tr = ShadowTransmittance(scene_, origin, c.wi, c.distance, stack);
     if (tr.IsBlack()) return;
     const RGB v = value * tr * c.importance;
-    if (v.IsFinite()) splats.push_back({c.pixel, order, v});
+    splats.push_back({c.pixel, order, v});  // non-finite ones are counted when added
   };
 
   MediumStack stack = light_stacks_[light_index];

@@ -87,7 +87,7 @@ void VolPathIntegrator::TracePath(int pixel, double x, double y, Rng& rng, PassI
   const bool has_lights = !scene_.lights.empty();
 
   auto add = [&](const RGB& value) {
-    if (OrderInRange(order) && value.IsFinite()) image.AddContribution(pixel, order, value);
+    if (OrderInRange(order)) image.AddContribution(pixel, order, value);
   };
 
   while (true) {

@@ -83,6 +83,7 @@ TEST_F(CliTest, RenderWritesExrSidecarAndPreview) {
   EXPECT_EQ(sidecar["spp"], 2);
   EXPECT_EQ(sidecar["complete"], true);
   EXPECT_EQ(sidecar["interrupted"], false);
+  EXPECT_EQ(sidecar["discarded_samples"], 0);
   for (const char* key : {"version", "scene_hash", "params", "params_hash", "wall_seconds", "cpu_seconds"})
     EXPECT_TRUE(sidecar.contains(key)) << key;
 }
