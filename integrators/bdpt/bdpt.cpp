@@ -19,13 +19,14 @@ struct BdptState final : PassState {
 // left out: their free-flight density is 1).
 struct Segment {
   struct Piece {
-    const Medium* medium;
-    double length;
+    double pass, event;  // free-flight densities: through the piece, or an event at its end
   };
   std::array<Piece, 64> pieces;
   int count = 0;
-  void Add(const Medium* m, double length) {
-    if (count < int(pieces.size())) pieces[size_t(count++)] = {m, length};
+  void Add(const Medium& m, const RGB& transmittance) {
+    if (count < int(pieces.size()))
+      pieces[size_t(count++)] = {FreeFlightDensity(m, transmittance, false),
+                                 FreeFlightDensity(m, transmittance, true)};
   }
   // Density of free-flight sampling over the segment toward its end (or,
   // reversed, toward its start), ending with an event when that end is a
@@ -34,7 +35,7 @@ struct Segment {
     double d = 1;
     for (int k = 0; k < count; ++k) {
       const bool at_end = toward_end ? k == count - 1 : k == 0;
-      d *= FreeFlightDensity(*pieces[size_t(k)].medium, pieces[size_t(k)].length, at_end && end_is_medium);
+      d *= at_end && end_is_medium ? pieces[size_t(k)].event : pieces[size_t(k)].pass;
     }
     return d;
   }
@@ -226,7 +227,8 @@ int BdptIntegrator::RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack st
     if (medium_index >= 0) {
       const Medium& medium = scene_.media[size_t(medium_index)];
       const FreeFlight flight = SampleFreeFlight(medium, found ? hit.t : kInf, rng);
-      if (flight.scattered || found) segment.Add(&medium, flight.scattered ? flight.t : hit.t);
+      if (flight.scattered || found)
+        segment.Add(medium, medium.Transmittance(flight.scattered ? flight.t : hit.t));
       beta *= flight.weight;
       if (beta.IsBlack()) break;
       if (flight.scattered) {
@@ -429,8 +431,9 @@ RGB BdptIntegrator::ConnectionTransmittance(const Ray& ray, MediumStack stack, b
     const double seg = found ? hit.t : distance;
     const int medium = stack.Current();
     if (medium >= 0) {
-      tr *= scene_.media[size_t(medium)].Transmittance(seg);
-      segment.Add(&scene_.media[size_t(medium)], seg);
+      const RGB piece = scene_.media[size_t(medium)].Transmittance(seg);
+      tr *= piece;
+      segment.Add(scene_.media[size_t(medium)], piece);
     }
     if (tr.IsBlack()) return tr;
     if (!found) {

@@ -43,11 +43,10 @@ inline FreeFlight SampleFreeFlight(const Medium& m, double tmax, Rng& rng) {
 }
 
 /// The density with which SampleFreeFlight produces its outcome over a
-/// flight of length t: an event at t (per unit length) or passing beyond t
-/// (a probability). Bidirectional MIS needs it for both directions of a
-/// segment.
-inline double FreeFlightDensity(const Medium& m, double t, bool scattered) {
-  const RGB tr = m.Transmittance(t);
+/// flight whose transmittance is tr: an event at its end (per unit length)
+/// or passing beyond it (a probability). Bidirectional MIS needs it for both
+/// directions of a segment.
+inline double FreeFlightDensity(const Medium& m, const RGB& tr, bool scattered) {
   if (m.sigma_t.IsGray()) return scattered ? m.sigma_t.r * tr.r : tr.r;
   return scattered ? (m.sigma_t * tr).Average() : tr.Average();
 }
