@@ -12,9 +12,9 @@
 // table's singular factor at the flight's midpoint in the cell, so the cell
 // averages are of the smooth factor * S.
 //
-// Photons are absorbed analogously (Russian roulette with survival albedo at
-// every event: cheaper per unit error than expected-value weights, which
-// trace 3-4x more flights at albedo 0.99); photons beyond three extents from the
+// Absorption is analog (Russian roulette with survival albedo at every
+// event: cheaper per unit error than expected-value weights, which trace
+// 3-4x more flights at albedo 0.99); photons beyond three extents from the
 // source are stopped and their expected remaining track is booked as
 // `dropped`. Photons are split into a fixed number of blocks, each with its
 // own histogram, summed in block order: the table depends on the seed and
