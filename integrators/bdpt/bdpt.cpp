@@ -16,7 +16,8 @@ struct BdptState final : PassState {
 };
 
 // The media a segment between two vertices crosses, in order (vacuum parts
-// left out: their free-flight density is 1).
+// left out: their free-flight density is 1). 64 pieces, as many as a shadow
+// ray may cross; beyond that (pathological nesting) pieces are ignored.
 struct Segment {
   struct Piece {
     double pass, event;  // free-flight densities: through the piece, or an event at its end
@@ -227,8 +228,7 @@ int BdptIntegrator::RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack st
     if (medium_index >= 0) {
       const Medium& medium = scene_.media[size_t(medium_index)];
       const FreeFlight flight = SampleFreeFlight(medium, found ? hit.t : kInf, rng);
-      if (flight.scattered || found)
-        segment.Add(medium, medium.Transmittance(flight.scattered ? flight.t : hit.t));
+      if (flight.scattered || found) segment.Add(medium, flight.transmittance);
       beta *= flight.weight;
       if (beta.IsBlack()) break;
       if (flight.scattered) {
@@ -419,35 +419,10 @@ double BdptIntegrator::Weight(std::vector<Vertex>& light, std::vector<Vertex>& c
 RGB BdptIntegrator::ConnectionTransmittance(const Ray& ray, MediumStack stack, bool from_medium_vertex,
                                             bool to_medium_vertex, ConnectionDensities* conn,
                                             bool from_light_side) const {
-  // As ShadowTransmittance, collecting the media crossed for the densities.
-  RGB tr(1.0);
   Segment segment;
-  Vec3 origin = ray.o;
-  double distance = ray.tmax;
-  bool open = true;
-  for (int crossing = 0; crossing < 64 && open; ++crossing) {
-    SurfaceHit hit;
-    const bool found = scene_.Intersect(Ray{origin, ray.d, distance}, &hit);
-    const double seg = found ? hit.t : distance;
-    const int medium = stack.Current();
-    if (medium >= 0) {
-      const RGB piece = scene_.media[size_t(medium)].Transmittance(seg);
-      tr *= piece;
-      segment.Add(scene_.media[size_t(medium)], piece);
-    }
-    if (tr.IsBlack()) return tr;
-    if (!found) {
-      open = false;
-      break;
-    }
-    if (scene_.MaterialAt(hit).type != MaterialType::kNull) return RGB(0);
-    stack.Cross(scene_, hit.shape, hit.n, ray.d);
-    const double eps = SurfaceEpsilon(hit.p);
-    origin = hit.p + ray.d * eps;
-    distance -= hit.t + eps;
-    if (distance <= 0) open = false;
-  }
-  if (open) return RGB(0);
+  const RGB tr = ShadowTransmittance(scene_, ray.o, ray.d, ray.tmax, stack,
+                                     [&](const Medium& m, const RGB& piece) { segment.Add(m, piece); });
+  if (tr.IsBlack()) return tr;
   const double toward_to = segment.Density(true, to_medium_vertex);
   const double toward_from = segment.Density(false, from_medium_vertex);
   conn->toward_light_end = from_light_side ? toward_from : toward_to;

@@ -12,7 +12,8 @@ namespace haze {
 struct FreeFlight {
   bool scattered = false;  // a volume event at distance t < tmax
   double t = 0;
-  RGB weight;  // throughput factor: Tr sigma_s / pdf at an event, Tr / P(pass) otherwise
+  RGB weight;         // throughput factor: Tr sigma_s / pdf at an event, Tr / P(pass) otherwise
+  RGB transmittance;  // Tr over the flight, to t
 };
 
 /// Samples a free-flight distance for a chromatic medium by one-sample MIS
@@ -33,11 +34,13 @@ inline FreeFlight SampleFreeFlight(const Medium& m, double tmax, Rng& rng) {
     f.scattered = true;
     f.t = t;
     f.weight = tr * m.sigma_s / pdf;
+    f.transmittance = tr;
   } else {
     const RGB tr = m.Transmittance(tmax);
     const double p_pass = gray ? tr.r : tr.Average();
     f.t = tmax;
     f.weight = p_pass > 0 ? tr / p_pass : RGB(0);
+    f.transmittance = tr;
   }
   return f;
 }
@@ -54,8 +57,11 @@ inline double FreeFlightDensity(const Medium& m, const RGB& tr, bool scattered) 
 /// Transmittance from `origin` (in the medium given by `stack`) along unit
 /// `dir` over `distance` (may be infinite): index-matched boundaries are
 /// crossed, any other surface blocks. Returns black when blocked.
-inline RGB ShadowTransmittance(const Scene& scene, Vec3 origin, const Vec3& dir, double distance,
-                               MediumStack stack) {
+/// `on_piece(medium, transmittance)` sees every medium piece crossed, in
+/// order (bidirectional MIS needs their free-flight densities).
+template <typename OnPiece>
+RGB ShadowTransmittance(const Scene& scene, Vec3 origin, const Vec3& dir, double distance, MediumStack stack,
+                        OnPiece&& on_piece) {
   RGB tr(1.0);
   // A shadow ray never needs more crossings than nested boundaries allow;
   // the bound only protects against pathological geometry.
@@ -65,7 +71,12 @@ inline RGB ShadowTransmittance(const Scene& scene, Vec3 origin, const Vec3& dir,
     const bool found = scene.Intersect(ray, &hit);
     const double seg = found ? hit.t : distance;
     const int medium = stack.Current();
-    if (medium >= 0) tr *= scene.media[size_t(medium)].Transmittance(seg);
+    if (medium >= 0) {
+      const Medium& m = scene.media[size_t(medium)];
+      const RGB piece = m.Transmittance(seg);
+      tr *= piece;
+      on_piece(m, piece);
+    }
     if (tr.IsBlack()) return tr;
     if (!found) return tr;
     if (scene.MaterialAt(hit).type != MaterialType::kNull) return RGB(0);
@@ -76,6 +87,11 @@ inline RGB ShadowTransmittance(const Scene& scene, Vec3 origin, const Vec3& dir,
     if (distance <= 0) return tr;
   }
   return RGB(0);
+}
+
+inline RGB ShadowTransmittance(const Scene& scene, Vec3 origin, const Vec3& dir, double distance,
+                               MediumStack stack) {
+  return ShadowTransmittance(scene, origin, dir, distance, stack, [](const Medium&, const RGB&) {});
 }
 
 }  // namespace haze

@@ -14,27 +14,14 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/film/image_io.h"
+#include "tests/common/run_haze.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-CommandResult RunHaze(const std::string& args) {
-  const std::string cmd = std::string(HAZE_BINARY) + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, pipe)) r.output.append(buf, n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using haze::test::CommandResult;
+using haze::test::RunHaze;
 
 class CliTest : public ::testing::Test {
  protected:

@@ -14,6 +14,7 @@
 
 #include "engine/film/image_io.h"
 #include "mstables/table_file.h"
+#include "tests/common/run_haze.h"
 #include "tests/common/temp_dir.h"
 
 namespace haze {
@@ -22,23 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 using test::TempDir;
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-// `env` is prepended to the command line (VAR=value ...).
-CommandResult RunHaze(const std::string& args, const std::string& env = "") {
-  const std::string cmd = env + " " + std::string(HAZE_BINARY) + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, pipe)) r.output.append(buf, n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test::CommandResult;
+using test::RunHaze;
 
 bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
