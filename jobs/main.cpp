@@ -1,4 +1,4 @@
-// haze command line: render, list, validate, diff, tables.
+// haze command line: render, run, report, compare, list, validate, diff, tables.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -12,8 +12,12 @@
 #include "engine/util/json_params.h"
 #include "engine/util/version.h"
 #include "integrators/registry.h"
+#include "jobs/compare.h"
+#include "jobs/experiment.h"
+#include "jobs/manifest.h"
 #include "jobs/metrics.h"
 #include "jobs/render_job.h"
+#include "jobs/report.h"
 #include "jobs/tables_command.h"
 
 namespace {
@@ -76,11 +80,39 @@ int main(int argc, char** argv) {
   render->add_option("--exposure", req.png_exposure, "PNG preview exposure in stops")->capture_default_str();
   render->add_option("-o,--output", req.output, "output EXR path (OUT.json, OUT.png beside it)")->required();
 
+  // run
+  haze::ExperimentOptions exp;
+  auto* run =
+      app.add_subcommand("run", "run an experiment manifest: references, jobs, results.json, report.html");
+  run->add_option("manifest", exp.manifest_path, "manifest JSON file")->required()->check(CLI::ExistingFile);
+  run->add_option("-o,--output", exp.output_dir, "results directory (default: results/<manifest name>)");
+  run->add_flag("--resume", exp.resume, "continue an earlier run: keep finished jobs, redo the rest");
+  run->add_option("--only", exp.only, "only the jobs whose id matches this glob, e.g. 'sphere.*.s1'");
+  run->add_flag("--dry-run", exp.dry_run, "print the jobs and the total budget, render nothing");
+  run->add_option("--threads,-t", exp.threads, "worker threads (0: all cores)")->capture_default_str();
+  run->add_option("--reference-dir", exp.reference_dir,
+                  "reference cache (default: $HAZE_REFERENCE_DIR, else ~/.cache/haze/references)");
+
+  std::string report_dir;
+  auto* report = app.add_subcommand("report", "rewrite DIR/report.html from DIR/results.json");
+  report->add_option("dir", report_dir, "results directory")->required()->check(CLI::ExistingDirectory);
+
+  haze::CompareOptions cmp;
+  auto* compare =
+      app.add_subcommand("compare", "compare two results directories; exit 1 when a metric regressed");
+  compare->add_option("old", cmp.old_dir, "results directory of the earlier run")->required();
+  compare->add_option("new", cmp.new_dir, "results directory of the new run")->required();
+  compare->add_option("--metric", cmp.metrics, "final metric to compare (repeatable)")->capture_default_str();
+  compare->add_option("--layer", cmp.layer, "layer whose metrics are compared")->capture_default_str();
+  compare->add_option("--tolerance", cmp.tolerance, "allowed relative increase")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+
   auto* list = app.add_subcommand("list", "list job types and their parameters");
 
   std::string validate_path;
-  auto* validate = app.add_subcommand("validate", "check a scene file without rendering");
-  validate->add_option("file", validate_path, "scene JSON file")->required();
+  auto* validate = app.add_subcommand("validate", "check a scene or manifest file without rendering");
+  validate->add_option("file", validate_path, "scene or manifest JSON file")->required();
 
   std::string diff_a, diff_b, diff_layer = "color";
   auto* diff = app.add_subcommand("diff", "compare an image against a reference: MSE, relMSE, means");
@@ -118,7 +150,43 @@ int main(int argc, char** argv) {
       std::cout << haze::DescribeIntegrators();
       return 0;
     }
+    if (*run) {
+      exp.progress = !quiet;
+      exp.cancel = &g_interrupted;
+      std::signal(SIGINT, OnSignal);
+      std::signal(SIGTERM, OnSignal);
+      const auto summary = haze::RunExperiment(exp);
+      if (exp.dry_run) return 0;
+      std::printf(
+          "%d jobs: %d rendered, %d kept from before, %d failed%s\nresults: %s/results.json\nreport:  "
+          "%s/report.html\n",
+          summary.jobs, summary.done, summary.skipped, summary.failed,
+          summary.interrupted ? " (interrupted: run again with --resume)" : "", summary.results_dir.c_str(),
+          summary.results_dir.c_str());
+      return summary.interrupted ? 130 : (summary.failed > 0 ? 1 : 0);
+    }
+    if (*report) {
+      haze::WriteReport(report_dir);
+      std::printf("wrote %s/report.html\n", report_dir.c_str());
+      return 0;
+    }
+    if (*compare) {
+      const auto outcome = haze::CompareResults(cmp);
+      std::fputs(outcome.table.c_str(), stdout);
+      std::printf("%d compared, %d regressed, %d improved, %d without a counterpart (tolerance %.0f%%)\n",
+                  outcome.compared, outcome.regressed, outcome.improved, outcome.missing,
+                  100 * cmp.tolerance);
+      return outcome.regressed > 0 ? 1 : 0;
+    }
     if (*validate) {
+      const nlohmann::json doc = haze::ReadJsonFile(validate_path);
+      if (doc.is_object() && (doc.contains("methods") || doc.contains("scenes"))) {
+        const auto manifest = haze::LoadManifest(validate_path);
+        const auto jobs = haze::ExpandManifest(manifest);
+        std::printf("%s: ok (manifest: %zu scenes, %zu methods, %zu jobs)\n", validate_path.c_str(),
+                    manifest.scenes.size(), manifest.methods.size(), jobs.size());
+        return 0;
+      }
       const auto scene = haze::LoadScene(validate_path);
       std::printf("%s: ok (%zu shapes, %zu media, %zu lights, %dx%d)\n", validate_path.c_str(),
                   scene->shapes.size(), scene->media.size(), scene->lights.size(), scene->camera.width,
@@ -134,6 +202,9 @@ int main(int argc, char** argv) {
                   d.mse, d.rel_mse, d.mean_a, d.mean_b);
       return 0;
     }
+  } catch (const haze::InputError& e) {
+    spdlog::error("{}", e.what());
+    return 2;  // bad input, as `haze tables`: nothing was rendered
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

@@ -62,6 +62,7 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["checkpoint_seconds"] = stats.checkpoint_seconds;
   j["table_seconds"] = tables ? tables->seconds() : 0.0;
   if (tables) j["tables"] = {{"built", tables->tables_built()}, {"from_cache", tables->tables_loaded()}};
+  for (auto it = req.sidecar_extra.begin(); it != req.sidecar_extra.end(); ++it) j[it.key()] = it.value();
   j["threads"] = threads;
   j["discarded_samples"] = film.discarded();  // NaN/Inf contributions left out of the image
   j["interrupted"] = stats.cancelled;
@@ -101,7 +102,8 @@ RenderResult RunRender(const RenderRequest& req) {
   // Everything that can be wrong with the inputs fails here, before any output.
   const IntegratorEntry& entry = FindIntegrator(req.integrator);
   const IntegratorParams params = ResolveParams(entry, req.params);
-  auto scene = LoadScene(req.scene_path);
+  auto scene = req.scene_json ? ParseScene(*req.scene_json, req.scene_path, req.scene_base_dir)
+                              : LoadScene(req.scene_path);
 
   const int threads = req.threads > 0 ? req.threads : tbb::info::default_concurrency();
   tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism, size_t(threads));
@@ -135,6 +137,8 @@ RenderResult RunRender(const RenderRequest& req) {
   options.budget = req.budget;
   options.first_pass = req.first_pass;
   options.checkpoint_interval = req.checkpoint_interval;
+  options.checkpoint_seconds = req.checkpoint_seconds;
+  options.checkpoint_passes = req.checkpoint_passes;
   options.cancel = req.cancel;
 
   spdlog::info("rendering {} with {} ({}x{}, {} threads, seed {})", req.scene_path, req.integrator,
@@ -145,8 +149,13 @@ RenderResult RunRender(const RenderRequest& req) {
                                                   : s.render_seconds / req.budget.seconds;
     bar.Update(fraction, std::to_string(s.passes) + " passes");
   };
+  nlohmann::json measured = nlohmann::json::array();
   auto checkpoint = [&](const Film& f, const PipelineStats& s) {
-    WriteOutputs(req, f, MakeSidecar(req, *scene, params, f, s, threads, false, tables.get()));
+    if (req.measure) {
+      measured.push_back(req.measure(f, s, false));
+    } else {
+      WriteOutputs(req, f, MakeSidecar(req, *scene, params, f, s, threads, false, tables.get()));
+    }
     spdlog::debug("checkpoint at {} passes", s.passes);
   };
 
@@ -161,6 +170,10 @@ RenderResult RunRender(const RenderRequest& req) {
 
   result.sidecar =
       MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled, tables.get());
+  if (req.measure) {
+    result.sidecar["checkpoints"] = measured;
+    result.sidecar["final"] = req.measure(film, result.stats, true);
+  }
   WriteOutputs(req, film, result.sidecar);
   result.exr_path = req.output;
   result.json_path = SidecarPath(req.output);

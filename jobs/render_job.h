@@ -5,8 +5,10 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -25,9 +27,22 @@ struct RenderRequest {
   int order_layers = 3;  // order.0 .. order.{N-1}, order.Nplus
   std::string output;    // OUT.exr; OUT.json and OUT.png are written beside it
   double checkpoint_interval = 0;
+  std::vector<double> checkpoint_seconds;  // schedules (see PipelineOptions)
+  std::vector<int64_t> checkpoint_passes;
   double png_exposure = 0;
   bool progress = true;
   const std::atomic<bool>* cancel = nullptr;
+
+  // Experiments: the scene as an already-edited document (overrides, sweeps)
+  // instead of reading scene_path, which then only names it in messages.
+  const nlohmann::json* scene_json = nullptr;
+  std::string scene_base_dir;  // for relative mesh paths of scene_json
+  // Called at every checkpoint and once on the final film, off the clock; its
+  // results go to the sidecar as "checkpoints" (in order) and "final". With it
+  // set, checkpoints measure only and write no images (a killed experiment job
+  // restarts from scratch).
+  std::function<nlohmann::json(const Film&, const PipelineStats&, bool final)> measure;
+  nlohmann::json sidecar_extra = nlohmann::json::object();  // merged into the sidecar
 };
 
 struct RenderResult {

@@ -1,13 +1,12 @@
 #!/usr/bin/env bash
-# Builds haze and renders the quick-start scenes; prints where the images are.
+# Builds haze and runs the quick-start experiment (configs/experiments/quickstart.json: volpath against
+# bdpt at equal time on a dense sphere behind glass, measured against a cached reference); prints where
+# its report is. About a minute on 2 cores the first time, half that once the reference is cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh release
-out="${HAZE_DEMO_OUT:-out/demo}"
-mkdir -p "$out"
-for scene in translucent_sphere translucent_sphere_glass cornell_box_medium; do
-  build/bin/haze render "configs/scenes/$scene.json" --integrator volpath --time "${HAZE_DEMO_SECONDS:-20}" \
-    -o "$out/$scene.exr"
-done
+out="${HAZE_DEMO_OUT:-out/quickstart}"
+# --resume: a second demo run keeps the finished jobs (delete the folder to render them again).
+build/bin/haze run configs/experiments/quickstart.json --resume -o "$out"
 echo
-echo "demo images: $(cd "$out" && pwd)/*.png (EXR with per-order layers and JSON sidecars beside them)"
+echo "report: $(cd "$out" && pwd)/report.html  (results.json, per-job EXR/PNG/JSON beside it)"

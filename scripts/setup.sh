@@ -10,7 +10,7 @@ preset="${1:-release}"
 packages=(
   build-essential cmake ninja-build pkg-config
   libtbb-dev libembree-dev libopenexr-dev nlohmann-json3-dev libspdlog-dev libcli11-dev
-  libstb-dev libxxhash-dev libzstd-dev libassimp-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libstb-dev libxxhash-dev libzstd-dev libassimp-dev libgtest-dev libgmock-dev libbenchmark-dev chromium
 )
 missing=()
 for p in "${packages[@]}"; do

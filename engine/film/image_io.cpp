@@ -89,6 +89,31 @@ int SplitChannelName(const std::string& channel, std::string* layer) {
   return -1;
 }
 
+// The preview mapping shared by WritePngPreview and EncodePng: value * 2^exposure_stops, clamped to
+// [0, 1], sRGB encoded; any non-finite component turns the pixel magenta.
+std::vector<uint8_t> ToSrgb8(const ImageLayer& layer, double exposure_stops) {
+  ValidateLayer(layer);
+  if (!std::isfinite(exposure_stops)) throw std::invalid_argument("PNG preview exposure must be finite");
+  const double scale = std::exp2(exposure_stops);
+  const size_t pixels = PixelCount(layer.width, layer.height);
+  if (pixels > static_cast<size_t>(INT32_MAX / 3)) throw std::invalid_argument("PNG preview too large");
+
+  std::vector<uint8_t> bytes(3 * pixels);
+  for (size_t p = 0; p < pixels; ++p) {
+    const float* in = &layer.rgb[3 * p];
+    uint8_t* out = &bytes[3 * p];
+    if (!std::isfinite(in[0]) || !std::isfinite(in[1]) || !std::isfinite(in[2])) {
+      out[0] = 255, out[1] = 0, out[2] = 255;
+      continue;
+    }
+    for (int c = 0; c < 3; ++c) {
+      const double linear = std::clamp(static_cast<double>(in[c]) * scale, 0.0, 1.0);
+      out[c] = static_cast<uint8_t>(std::lround(LinearToSrgb(linear) * 255.0));
+    }
+  }
+  return bytes;
+}
+
 }  // namespace
 
 bool IsReservedExrAttributeName(const std::string& name) {
@@ -230,27 +255,31 @@ ImageFile ReadExr(const std::filesystem::path& path) {
   }
 }
 
-void WritePngPreview(const std::filesystem::path& path, const ImageLayer& layer, double exposure_stops) {
-  ValidateLayer(layer);
-  if (!std::isfinite(exposure_stops)) throw std::invalid_argument("PNG preview exposure must be finite");
-  const double scale = std::exp2(exposure_stops);
-  const size_t pixels = PixelCount(layer.width, layer.height);
-  if (pixels > static_cast<size_t>(INT32_MAX / 3)) throw std::invalid_argument("PNG preview too large");
-
-  std::vector<unsigned char> bytes(3 * pixels);
-  for (size_t p = 0; p < pixels; ++p) {
-    const float* in = &layer.rgb[3 * p];
-    unsigned char* out = &bytes[3 * p];
-    if (!std::isfinite(in[0]) || !std::isfinite(in[1]) || !std::isfinite(in[2])) {
-      out[0] = 255, out[1] = 0, out[2] = 255;
-      continue;
-    }
-    for (int c = 0; c < 3; ++c) {
-      const double linear = std::clamp(static_cast<double>(in[c]) * scale, 0.0, 1.0);
-      out[c] = static_cast<unsigned char>(std::lround(LinearToSrgb(linear) * 255.0));
-    }
+std::vector<uint8_t> EncodePngRgb8(int width, int height, const std::vector<uint8_t>& rgb) {
+  if (width <= 0 || height <= 0) throw std::invalid_argument("PNG has empty size");
+  if (PixelCount(width, height) > static_cast<size_t>(INT32_MAX / 3))
+    throw std::invalid_argument("PNG too large");
+  if (rgb.size() != 3 * PixelCount(width, height)) {
+    throw std::invalid_argument("PNG data has " + std::to_string(rgb.size()) + " bytes, expected 3 * " +
+                                std::to_string(width) + " * " + std::to_string(height));
   }
+  std::vector<uint8_t> png;
+  auto append = [](void* context, void* data, int size) {
+    auto* out = static_cast<std::vector<uint8_t>*>(context);
+    out->insert(out->end(), static_cast<const uint8_t*>(data), static_cast<const uint8_t*>(data) + size);
+  };
+  if (!stbi_write_png_to_func(append, &png, width, height, 3, rgb.data(), 3 * width)) {
+    throw std::runtime_error("stbi_write_png_to_func failed");
+  }
+  return png;
+}
 
+std::vector<uint8_t> EncodePng(const ImageLayer& layer, double exposure_stops) {
+  return EncodePngRgb8(layer.width, layer.height, ToSrgb8(layer, exposure_stops));
+}
+
+void WritePngPreview(const std::filesystem::path& path, const ImageLayer& layer, double exposure_stops) {
+  const std::vector<uint8_t> bytes = ToSrgb8(layer, exposure_stops);
   try {
     WriteFileAtomically(path, [&](const std::filesystem::path& tmp) {
       if (!stbi_write_png(tmp.c_str(), layer.width, layer.height, 3, bytes.data(), 3 * layer.width)) {

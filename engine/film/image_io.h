@@ -1,6 +1,7 @@
 // Film output: multi-layer float EXR (lossless, the data of record) and 8-bit PNG previews.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -37,6 +38,13 @@ ImageFile ReadExr(const std::filesystem::path& path);
 // Writes an 8-bit sRGB PNG of value * 2^exposure_stops, clamped to [0, 1]. Pixels with any NaN or Inf
 // component become magenta (255, 0, 255) so they stand out. Atomic like WriteExr.
 void WritePngPreview(const std::filesystem::path& path, const ImageLayer& layer, double exposure_stops = 0.0);
+
+// The same PNG as WritePngPreview, in memory (for reports that embed images as data: URIs).
+std::vector<uint8_t> EncodePng(const ImageLayer& layer, double exposure_stops);
+
+// PNG of 8-bit RGB pixels (row-major, top row first, 3 bytes per pixel). Throws std::invalid_argument
+// for an empty size or rgb of the wrong length.
+std::vector<uint8_t> EncodePngRgb8(int width, int height, const std::vector<uint8_t>& rgb);
 
 // True for header attribute names that WriteExr refuses (owned by the EXR format itself).
 bool IsReservedExrAttributeName(const std::string& name);

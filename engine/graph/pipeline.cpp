@@ -165,8 +165,7 @@ class Run {
     stats_.render_seconds = RenderSeconds();
     stats_.cancelled = stats_cancelled_.load();
     if (progress_) progress_(stats_);
-    if (checkpoint_ && options_.checkpoint_interval > 0 &&
-        stats_.render_seconds - last_checkpoint_ >= options_.checkpoint_interval) {
+    if (checkpoint_ && CheckpointDue()) {
       const auto t0 = Clock::now();
       const double c0 = ProcessCpuSeconds();
       stats_.cpu_seconds = c0 - cpu_start_ - checkpoint_cpu_;
@@ -180,6 +179,23 @@ class Run {
     }
   }
 
+  // Consumes every scheduled time / pass count reached so far.
+  bool CheckpointDue() {
+    bool due = options_.checkpoint_interval > 0 &&
+               stats_.render_seconds - last_checkpoint_ >= options_.checkpoint_interval;
+    const auto& times = options_.checkpoint_seconds;
+    while (next_time_ < times.size() && stats_.render_seconds >= times[next_time_]) {
+      due = true;
+      ++next_time_;
+    }
+    const auto& counts = options_.checkpoint_passes;
+    while (next_count_ < counts.size() && stats_.passes >= counts[next_count_]) {
+      due = true;
+      ++next_count_;
+    }
+    return due;
+  }
+
   const Integrator& integrator_;
   const PipelineOptions& options_;
   Film& film_;
@@ -190,6 +206,7 @@ class Run {
   int64_t next_pass_;
   Clock::time_point start_;
   double cpu_start_ = 0, checkpoint_cpu_ = 0, last_checkpoint_ = 0;
+  size_t next_time_ = 0, next_count_ = 0;
   std::atomic<double> checkpoint_wall_{0};
   std::atomic<bool> failed_{false}, stats_cancelled_{false};
   std::mutex error_mutex_;

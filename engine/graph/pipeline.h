@@ -14,6 +14,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <vector>
 
 #include "engine/film/film.h"
 #include "integrators/integrator.h"
@@ -29,7 +30,12 @@ struct PipelineOptions {
   RenderBudget budget;
   int64_t first_pass = 0;  // global index of the first pass (shards)
   int max_in_flight = 2;
-  double checkpoint_interval = 0;             // seconds of render time between checkpoints; 0: none
+  double checkpoint_interval = 0;  // seconds of render time between checkpoints; 0: none
+  // Checkpoint schedules (ascending): a checkpoint is taken after the first
+  // pass that reaches each render time / pass count. Times that pass while one
+  // pass runs share one checkpoint (it records the actual time).
+  std::vector<double> checkpoint_seconds;
+  std::vector<int64_t> checkpoint_passes;
   const std::atomic<bool>* cancel = nullptr;  // set asynchronously (Ctrl-C): stop starting passes
 };
 

@@ -261,6 +261,11 @@ ParamView ParamView::Object(const std::string& key) {
   return ParamView(Get(key), file_, PointerOf(key));
 }
 
+const nlohmann::json& ParamView::Value(const std::string& key) {
+  queried_.insert(key);
+  return Get(key);
+}
+
 std::vector<ParamView> ParamView::ObjectArray(const std::string& key) { return ObjectArray(key, true); }
 
 std::vector<ParamView> ParamView::ObjectArray(const std::string& key, bool required) {

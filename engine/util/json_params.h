@@ -59,6 +59,8 @@ class ParamView {
   RGB Color(const std::string& key);
   RGB Color(const std::string& key, const RGB& fallback);
   ParamView Object(const std::string& key);  // required object
+  /// The raw value of a required key, for callers that check its form themselves.
+  const nlohmann::json& Value(const std::string& key);
   /// A required array of objects.
   std::vector<ParamView> ObjectArray(const std::string& key);
   std::vector<ParamView> ObjectArray(const std::string& key, bool required);

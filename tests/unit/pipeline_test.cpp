@@ -120,6 +120,20 @@ TEST_F(PipelineTest, TimeBudgetRendersAtLeastOnePassAndCheckpoints) {
   EXPECT_GE(stats.render_seconds, 0.05 - 1e-3);
 }
 
+TEST_F(PipelineTest, CheckpointsFollowThePassAndTimeSchedules) {
+  PassIndexIntegrator integrator(scene_, settings_, false);
+  Film film(settings_.layout);
+  PipelineOptions options;
+  options.budget.passes = 20;
+  options.checkpoint_passes = {1, 2, 4, 8, 16, 32};  // 32 is never reached
+  options.checkpoint_seconds = {0.0};                // reached by the first pass, shares its checkpoint
+  std::vector<int64_t> seen;
+  const PipelineStats stats = RunPipeline(
+      integrator, options, film, [&](const Film&, const PipelineStats& s) { seen.push_back(s.passes); });
+  EXPECT_EQ(seen, (std::vector<int64_t>{1, 2, 4, 8, 16}));
+  EXPECT_EQ(stats.checkpoints, 5);
+}
+
 TEST_F(PipelineTest, RefusesAnEmptyBudget) {
   PassIndexIntegrator integrator(scene_, settings_, false);
   Film film(settings_.layout);

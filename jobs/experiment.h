@@ -1,0 +1,38 @@
+// `haze run MANIFEST`: renders the references a manifest needs (cached
+// across runs), then its jobs one after another, each with the whole machine,
+// measuring every checkpoint against the reference off the clock. Writes
+// DIR/jobs/<id>/image.{exr,json,png}, DIR/results.json and DIR/report.html
+// (docs/experiments.md), all atomically; a job's sidecar, written last, says
+// it finished, so --resume skips exactly the finished jobs.
+#pragma once
+
+#include <atomic>
+#include <string>
+
+namespace haze {
+
+struct ExperimentOptions {
+  std::string manifest_path;
+  std::string output_dir;     // "": results/<manifest name>
+  std::string reference_dir;  // "": DefaultReferenceDir()
+  std::string only;           // glob over job ids; "": all
+  bool resume = false;
+  bool dry_run = false;  // print the jobs and the budget, render nothing
+  int threads = 0;       // 0: all cores
+  bool progress = true;
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+struct ExperimentSummary {
+  int jobs = 0, done = 0, skipped = 0, failed = 0;
+  bool interrupted = false;
+  std::string results_dir;
+};
+
+/// Throws InputError for a bad manifest before anything renders.
+ExperimentSummary RunExperiment(const ExperimentOptions& options);
+
+/// $HAZE_REFERENCE_DIR, else $XDG_CACHE_HOME/haze/references, else ~/.cache/haze/references.
+std::string DefaultReferenceDir();
+
+}  // namespace haze
