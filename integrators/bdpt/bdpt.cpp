@@ -69,10 +69,11 @@ struct BdptIntegrator::Subpaths {
 std::vector<ParamSpec> BdptIntegrator::Params() {
   using T = ParamSpec::Type;
   std::vector<ParamSpec> params = PathLengthParams();
-  params[0].default_value = "32";  // connections cost O(s t): bounded by default
+  // Whole-string assignments (GCC 12 warns falsely, -Wrestrict, on short literal assigns here).
+  params[0].default_value = std::string("32");  // connections cost O(s t): bounded by default
   params[0].lo = 0;
-  params[0].doc = "maximum scattering events (surface + volume) of a full path";
-  params[1].default_value = "8";
+  params[0].doc = std::string("maximum scattering events (surface + volume) of a full path");
+  params[1].default_value = std::string("8");
   params.push_back({"mis",
                     T::kChoice,
                     "power",

@@ -1,8 +1,10 @@
 // End-to-end tests of `haze run`, `haze compare` and `haze validate` on
 // manifests: results layout, resume after a simulated kill (bitwise the same
 // images), reference cache hits and misses, dry runs, regressions.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -107,23 +109,57 @@ TEST_F(ExperimentTest, RunWritesResultsAndResumeRedoesOnlyUnfinishedJobs) {
   EXPECT_NE(changed.output.find("4 rendered, 0 kept"), std::string::npos) << changed.output;
 }
 
-TEST_F(ExperimentTest, SigkillAnywhereLeavesAResumableDirectory) {
+// Fault injection: SIGKILL at 20 moments spread over a run (in the
+// reference render, a job, a results or report write). Each time, --resume
+// must keep every job that had finished (byte for byte), redo the rest, and
+// leave no truncated file that counts as a result.
+TEST_F(ExperimentTest, SigkillAtTwentyMomentsThenResumeLosesNothing) {
   json m = Tiny();
-  m["budget"] = {{"seconds", 0.4}};
+  m["budget"] = {{"seconds", 0.12}};
+  m["checkpoints"] = {{"seconds", {0.03, 0.06}}};
   const std::string manifest = Write(m);
-  // SIGKILL lands in the reference, a job or a results write: wherever it is,
-  // --resume must finish the rest and nothing half-written may count as done.
-  const auto killed = RunHaze("run " + manifest + " -q -o " + Out("k"), "timeout -s KILL 1.2 env " + Env());
-  EXPECT_NE(killed.exit_code, 0) << killed.output;
-  const auto resumed = RunHaze("run " + manifest + " -q --resume -o " + Out("k"), Env());
-  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
-  const json r = Read(Out("k/results.json"));
-  for (const json& j : r["jobs"]) {
-    EXPECT_EQ(j["status"], "done") << j["id"];
-    EXPECT_NO_THROW(haze::ReadExr(Out("k/" + j["image"].get<std::string>()))) << j["id"];
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  std::vector<int> kept_counts;
+  for (int trial = 0; trial < 20; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const std::string out = Out("k" + std::to_string(trial));
+    // Fresh reference cache every 4th trial, so early kills also land in reference renders.
+    const std::string env =
+        "HAZE_REFERENCE_DIR=" + (dir_.path() / ("refs" + std::to_string(trial / 4))).string();
+    const double delay = 0.05 + 0.045 * trial;  // 0.05 .. 0.9 s
+    RunHaze("run " + manifest + " -q -o " + out, "timeout -s KILL " + std::to_string(delay) + " env " + env);
+
+    std::map<std::string, std::string> finished;  // job -> its EXR bytes
+    if (fs::exists(out + "/jobs"))
+      for (const auto& e : fs::directory_iterator(out + "/jobs")) {
+        const std::string text = slurp(e.path() / "image.json");
+        const json sidecar = json::accept(text) ? json::parse(text) : json();
+        if (sidecar.is_object() && sidecar.value("complete", false))
+          finished[e.path().filename().string()] = slurp(e.path() / "image.exr");
+      }
+    const auto resumed = RunHaze("run " + manifest + " -q --resume -o " + out, env);
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+    kept_counts.push_back(int(finished.size()));
+    EXPECT_NE(resumed.output.find(std::to_string(finished.size()) + " kept from before"), std::string::npos)
+        << resumed.output;
+    for (const auto& [id, bytes] : finished)
+      EXPECT_EQ(slurp(out + "/jobs/" + id + "/image.exr"), bytes) << id;
+    const json r = Read(out + "/results.json");
+    ASSERT_EQ(r["jobs"].size(), 4u);
+    for (const json& j : r["jobs"]) {
+      EXPECT_EQ(j["status"], "done") << j["id"];
+      EXPECT_NO_THROW(haze::ReadExr(out + "/" + j["image"].get<std::string>())) << j["id"];
+    }
+    for (const auto& e : fs::recursive_directory_iterator(out))
+      EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+    fs::remove_all(out);
   }
-  for (const auto& e : fs::recursive_directory_iterator(Out("k")))
-    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  // Not vacuous: some kills came before any job finished, some after several.
+  EXPECT_EQ(*std::min_element(kept_counts.begin(), kept_counts.end()), 0);
+  EXPECT_GE(*std::max_element(kept_counts.begin(), kept_counts.end()), 1);
 }
 
 TEST_F(ExperimentTest, SnapshotsKeepEachCheckpointsImage) {

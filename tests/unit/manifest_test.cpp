@@ -159,5 +159,21 @@ TEST(BadManifests, EachIsRefusedWithItsPointerAndMessage) {
   EXPECT_EQ(checked + 1, int(expected.size()));  // every expectation has its file (and "_what")
 }
 
+TEST(ShippedManifests, AllExpandWithoutErrors) {
+  int checked = 0;
+  for (const char* folder : {"configs/experiments", "configs/nightly", "configs/bench"}) {
+    const fs::path dir = fs::path(HAZE_SOURCE_DIR) / folder;
+    if (!fs::exists(dir)) continue;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.path().extension() != ".json") continue;
+      SCOPED_TRACE(entry.path().string());
+      const Manifest m = LoadManifest(entry.path().string());
+      EXPECT_FALSE(ExpandManifest(m).empty());
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 3);  // quickstart, stability, nightly convergence at least
+}
+
 }  // namespace
 }  // namespace haze
