@@ -63,10 +63,10 @@ int main(int argc, char** argv) {
   render->add_option("scene", req.scene_path, "scene JSON file")->required()->check(CLI::ExistingFile);
   render->add_option("--integrator,-i", req.integrator, "job type (see `haze list`)")->capture_default_str();
   render->add_option("--set", sets, "integrator parameter key=value (repeatable)");
-  auto* spp_opt =
-      render->add_option("--spp", spp, "samples per pixel (= passes)")->check(CLI::PositiveNumber);
+  auto* spp_opt = render->add_option("--spp", spp, "samples per pixel (= passes)")
+                      ->check(CLI::Range(int64_t(1), int64_t(1000000000)));
   auto* time_opt =
-      render->add_option("--time", seconds, "render time budget in seconds")->check(CLI::PositiveNumber);
+      render->add_option("--time", seconds, "render time budget in seconds")->check(CLI::Range(1e-6, 1e6));
   spp_opt->excludes(time_opt);
   render->add_option("--seed", req.seed, "random seed")->capture_default_str();
   render->add_option("--threads,-t", req.threads, "worker threads (0: all cores)")->capture_default_str();

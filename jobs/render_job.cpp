@@ -105,6 +105,14 @@ RenderResult RunRender(const RenderRequest& req) {
   auto scene = req.scene_json ? ParseScene(*req.scene_json, req.scene_path, req.scene_base_dir)
                               : LoadScene(req.scene_path);
 
+  // The output folder too: a path that cannot be written fails before the render, not after it.
+  const fs::path out_dir = fs::absolute(req.output).parent_path();
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir))
+    throw std::runtime_error("cannot create the output directory " + out_dir.string() + ": " +
+                             (ec ? ec.message() : "not a directory"));
+
   const int threads = req.threads > 0 ? req.threads : tbb::info::default_concurrency();
   tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism, size_t(threads));
 
