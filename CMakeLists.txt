@@ -13,6 +13,7 @@ option(HAZE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 option(HAZE_BUILD_TESTS "Build the test suite" ON)
 option(HAZE_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 option(HAZE_WERROR "Treat warnings as errors" OFF)
+option(HAZE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; with ASan and UBSan)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -22,6 +23,15 @@ if(HAZE_WERROR)
 endif()
 if(HAZE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(HAZE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HAZE_FUZZ needs clang (cmake --preset fuzz)")
+  endif()
+  # Coverage instrumentation everywhere; the fuzzer's main only in the targets.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -48,7 +58,7 @@ file(GLOB_RECURSE HAZE_SOURCES CONFIGURE_DEPENDS
 list(FILTER HAZE_SOURCES EXCLUDE REGEX ".*/jobs/main\\.cpp$")
 
 add_library(haze_core STATIC ${HAZE_SOURCES})
-if(HAZE_SANITIZE)
+if(HAZE_SANITIZE OR HAZE_FUZZ)
   # oneTBB 2021.8's flow-graph headers downcast a task after running its
   # destructor (graph_task::destruct_and_deallocate), which UBSan's vptr check
   # reports; the object memory is still valid. Only the pipeline includes them.
@@ -65,4 +75,15 @@ target_link_libraries(haze PRIVATE haze_core)
 if(HAZE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(HAZE_FUZZ)
+  file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/fuzz/*_fuzz.cpp)
+  foreach(source ${fuzz_sources})
+    get_filename_component(name ${source} NAME_WE)
+    add_executable(${name} ${source})
+    target_link_libraries(${name} PRIVATE haze_core)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_compile_definitions(${name} PRIVATE HAZE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  endforeach()
 endif()

@@ -6,6 +6,7 @@
 #include "integrators/bdpt/bdpt.h"
 #include "integrators/lighttrace/lighttrace.h"
 #include "integrators/volpath/volpath.h"
+#include "integrators/vrl/vrl.h"
 
 namespace haze {
 
@@ -67,6 +68,17 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       e.stages = {"gather", "finish_pass"};
       e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
         return std::unique_ptr<Integrator>(new BdptIntegrator(s, r, p));
+      };
+      t.push_back(std::move(e));
+    }
+    {
+      IntegratorEntry e;
+      e.name = "vrl";
+      e.summary = "virtual ray lights (Novak et al. 2012): light-path segments gathered along camera rays";
+      e.params = VrlIntegrator::Params();
+      e.stages = {"light_pass", "gather"};
+      e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
+        return std::unique_ptr<Integrator>(new VrlIntegrator(s, r, p));
       };
       t.push_back(std::move(e));
     }

@@ -2,6 +2,7 @@
 # Installs what haze needs (Debian packages) and builds it.
 #   scripts/setup.sh            release build in build/ (binary build/bin/haze)
 #   scripts/setup.sh asan       ASan + UBSan build in build-asan/
+#   scripts/setup.sh fuzz       libFuzzer targets (clang, ASan + UBSan) in build-fuzz/
 # Idempotent: installs only missing packages, reuses an existing build tree.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,7 +11,8 @@ preset="${1:-release}"
 packages=(
   build-essential cmake ninja-build pkg-config
   libtbb-dev libembree-dev libopenexr-dev nlohmann-json3-dev libspdlog-dev libcli11-dev
-  libstb-dev libxxhash-dev libzstd-dev libassimp-dev libgtest-dev libgmock-dev libbenchmark-dev chromium
+  libstb-dev libxxhash-dev libzstd-dev libassimp-dev libgtest-dev libgmock-dev libbenchmark-dev
+  chromium clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Builds haze and runs every test: the release suite, then the same suite
 # under AddressSanitizer + UndefinedBehaviorSanitizer (set HAZE_SKIP_ASAN=1
-# to skip the second). Exit code = result.
+# to skip it), then a short libFuzzer run of the loaders (scripts/fuzz.sh;
+# HAZE_SKIP_FUZZ=1 skips it, HAZE_FUZZ_SECONDS sets its length, default 45 s
+# per target). Exit code = result.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="$(nproc)"
@@ -12,4 +14,8 @@ ctest --preset release -j "$jobs" --timeout 900
 if [ "${HAZE_SKIP_ASAN:-0}" != "1" ]; then
   scripts/setup.sh asan
   ctest --preset asan -j "$jobs" --timeout 1800
+fi
+
+if [ "${HAZE_SKIP_FUZZ:-0}" != "1" ]; then
+  scripts/fuzz.sh
 fi
