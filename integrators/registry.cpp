@@ -82,6 +82,20 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       };
       t.push_back(std::move(e));
     }
+    {
+      IntegratorEntry e;
+      e.name = "vrl_ms";
+      e.summary = "VRL for orders < ms_order plus segment tables for the rest (PHYSICS.md); layer ms";
+      e.params = VrlIntegrator::MsParams();
+      e.stages = {"tables", "light_pass", "gather"};
+      e.uses_ms_tables = true;
+      e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
+        if (!r.tables)
+          throw std::invalid_argument("vrl_ms needs the multiple-scattering tables (tables stage)");
+        return std::unique_ptr<Integrator>(new VrlIntegrator(s, r, p, /*tables=*/true));
+      };
+      t.push_back(std::move(e));
+    }
     for (auto& e : t) {
       auto common = CommonParams();
       if (e.uses_ms_tables) {

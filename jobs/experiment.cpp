@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -153,8 +154,27 @@ std::vector<std::string> MetricLayers(const Manifest& m, const ImageFile& refere
   return layers;
 }
 
+// Sum of the order layers for orders >= from (order.k ... order.<N>plus),
+// plus "ms" when `with_ms`: what a table method puts into orders >= m.
+ImageLayer OrdersFrom(const std::vector<ImageLayer>& image, int from, int buckets, bool with_ms) {
+  ImageLayer sum;
+  auto add = [&](const std::string& name) {
+    for (const ImageLayer& l : image)
+      if (l.name == name) {
+        if (sum.rgb.empty())
+          sum = l;
+        else
+          for (size_t i = 0; i < sum.rgb.size(); ++i) sum.rgb[i] += l.rgb[i];
+      }
+  };
+  for (int k = from; k < buckets; ++k) add("order." + std::to_string(k));
+  add("order." + std::to_string(buckets) + "plus");
+  if (with_ms) add("ms");
+  return sum;
+}
+
 json Measure(const std::vector<ImageLayer>& image, const ScenePoint& point, const Manifest& m,
-             const std::vector<std::string>& layers) {
+             const std::vector<std::string>& layers, int ms_order) {
   MetricOptions options;
   options.epsilon = m.metrics.epsilon;
   options.firefly_k = m.metrics.firefly_k;
@@ -167,6 +187,18 @@ json Measure(const std::vector<ImageLayer>& image, const ScenePoint& point, cons
     if (!a) continue;
     const ImageLayer& b = FindLayer(point.reference, name, "reference " + point.ref_key);
     out[name] = MetricsJson(ComputeMetrics(*a, b, m.metrics.mask == "medium" ? point.mask : none, options));
+  }
+  // A table method's "ms" layer mixes every order >= m, so no order layer of
+  // the reference matches it: compare orders >= m of both (ms included) under
+  // "orders>=m", the part whose bias the tables decide.
+  const bool has_ms =
+      std::any_of(image.begin(), image.end(), [](const ImageLayer& l) { return l.name == "ms"; });
+  if (has_ms && ms_order > 0 && ms_order <= m.order_layers) {
+    const ImageLayer a = OrdersFrom(image, ms_order, m.order_layers, true);
+    const ImageLayer b = OrdersFrom(point.reference.layers, ms_order, m.order_layers, false);
+    if (!a.rgb.empty() && !b.rgb.empty())
+      out["orders>=" + std::to_string(ms_order)] =
+          MetricsJson(ComputeMetrics(a, b, m.metrics.mask == "medium" ? point.mask : none, options));
   }
   return out;
 }
@@ -230,7 +262,7 @@ json JobEntry(const ExperimentJob& job, const std::string& status, const json& s
     if (sidecar.contains("params")) e["params"] = sidecar["params"];
     if (sidecar.contains("error")) e["error"] = sidecar["error"];
     for (const char* k :
-         {"passes", "cpu_seconds", "table_seconds", "discarded_samples", "checkpoints", "final"})
+         {"passes", "cpu_seconds", "table_seconds", "tables", "discarded_samples", "checkpoints", "final"})
       if (sidecar.contains(k)) e[k] = sidecar[k];
     if (sidecar.contains("wall_seconds")) e["render_seconds"] = sidecar["wall_seconds"];
     if (status == "done") e["time_to_error"] = TimeToErrorJson(sidecar, m.metrics.thresholds);
@@ -509,6 +541,8 @@ ExperimentSummary RunExperiment(const ExperimentOptions& o) {
     req.progress = o.progress;
     req.cancel = o.cancel;
     req.sidecar_extra = {{"job_id", job.id}, {"job_hash", hashes[i]}, {"reference_key", point.ref_key}};
+    const IntegratorEntry& entry = FindIntegrator(job.method->integrator);
+    const int ms_order = entry.uses_ms_tables ? ResolveParams(entry, job.params).Int("ms_order") : 0;
     req.measure = [&](const Film& film, const PipelineStats& s, bool final) {
       ImageFile image;
       image.layers = film.ToImageLayers();
@@ -517,7 +551,7 @@ ExperimentSummary RunExperiment(const ExperimentOptions& o) {
       return json{{"seconds", s.render_seconds},
                   {"cpu_seconds", s.cpu_seconds},
                   {"passes", s.passes},
-                  {"metrics", Measure(image.layers, point, m, layers)}};
+                  {"metrics", Measure(image.layers, point, m, layers, ms_order)}};
     };
     try {
       const RenderResult r = RunRender(req);

@@ -118,7 +118,8 @@ RenderResult RunRender(const RenderRequest& req) {
 
   RenderSettings settings;
   settings.seed = req.seed;
-  settings.layout = FilmLayout(scene->camera.width, scene->camera.height, req.order_layers);
+  settings.layout =
+      FilmLayout(scene->camera.width, scene->camera.height, req.order_layers, entry.uses_ms_tables);
   settings.min_order = params.Int("min_order");
   settings.max_order = params.Int("max_order");
 
@@ -129,7 +130,10 @@ RenderResult RunRender(const RenderRequest& req) {
     table_options.min_order = params.Int("ms_order");
     table_options.photons = params.Int("table_photons");
     table_options.tolerance = params.Real("table_tolerance");
-    table_options.seed = req.seed;
+    // Not the render seed: a table is a property of the material (its
+    // statistical error is in its header), so every seed of a study shares
+    // one cached table instead of rebuilding it.
+    table_options.seed = 1;
     TableCache cache(DefaultTableCacheDir());
     ProgressBar table_bar("tables", req.progress);
     tables = std::make_unique<TableSet>(*scene, table_options, cache, [&](int64_t done, int64_t total) {

@@ -5,14 +5,15 @@
 
 namespace haze {
 
-FilmLayout::FilmLayout(int width, int height, int order_buckets)
-    : width_(width), height_(height), order_buckets_(order_buckets) {
+FilmLayout::FilmLayout(int width, int height, int order_buckets, bool ms_layer)
+    : width_(width), height_(height), order_buckets_(order_buckets), ms_layer_(ms_layer) {
   if (width <= 0 || height <= 0) throw std::invalid_argument("film size must be positive");
   if (order_buckets < 1) throw std::invalid_argument("order_buckets must be >= 1");
 }
 
 std::string FilmLayout::LayerName(int layer) const {
   if (layer == kColorLayer) return "color";
+  if (layer == MsLayer()) return "ms";
   const int order = layer - 1;
   if (order < order_buckets_) return "order." + std::to_string(order);
   return "order." + std::to_string(order_buckets_) + "plus";

@@ -6,7 +6,9 @@
 // from passes alone and works the same for gathering and splatting methods.
 //
 // Layers: "color", then "order.0" ... "order.<N-1>" and "order.<N>plus" —
-// contributions split by the number of volume scattering events on the path.
+// contributions split by the number of volume scattering events on the path —
+// and, for integrators that use multiple-scattering tables, "ms": the table
+// part, which mixes all orders >= m and so belongs to no order layer.
 #pragma once
 
 #include <cstdint>
@@ -24,19 +26,23 @@ inline constexpr int kColorLayer = 0;
 class FilmLayout {
  public:
   FilmLayout() = default;
-  FilmLayout(int width, int height, int order_buckets);
+  FilmLayout(int width, int height, int order_buckets, bool ms_layer = false);
 
   int width() const { return width_; }
   int height() const { return height_; }
   int num_pixels() const { return width_ * height_; }
   /// N: orders 0..N-1 get their own layer, orders >= N share "order.Nplus".
   int order_buckets() const { return order_buckets_; }
-  int num_layers() const { return 2 + order_buckets_; }
+  int num_layers() const { return 2 + order_buckets_ + (ms_layer_ ? 1 : 0); }
   int OrderLayer(int order) const { return 1 + (order < order_buckets_ ? order : order_buckets_); }
+  /// The "ms" layer after the order layers, or -1 without one.
+  bool has_ms_layer() const { return ms_layer_; }
+  int MsLayer() const { return ms_layer_ ? 2 + order_buckets_ : -1; }
   std::string LayerName(int layer) const;
 
  private:
   int width_ = 0, height_ = 0, order_buckets_ = 3;
+  bool ms_layer_ = false;
 };
 
 /// One pass's per-pixel estimates for every layer (float: values, not sums).
@@ -56,6 +62,16 @@ class PassImage {
     }
     Add(pixel, kColorLayer, value);
     Add(pixel, layout_.OrderLayer(order), value);
+  }
+  /// Adds a multiple-scattering table contribution (to "ms" and color;
+  /// the layout must have the ms layer). Non-finite values as above.
+  void AddTableContribution(int pixel, const RGB& value) {
+    if (!value.IsFinite()) {
+      ++discarded_[size_t(pixel)];
+      return;
+    }
+    Add(pixel, kColorLayer, value);
+    Add(pixel, layout_.MsLayer(), value);
   }
   /// Non-finite contributions discarded in this pass.
   int64_t Discarded() const;

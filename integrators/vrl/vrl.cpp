@@ -46,7 +46,27 @@
 // At the first diffuse surface the camera path continues exactly as volpath
 // (NEE, BSDF sampling, free flights, all orders), without VRL gathering: the
 // light that media send onto surfaces is path traced.
+// The uniforms of one VRL's estimate on a camera segment come from a Philox
+// block keyed by one draw per segment and counted by the VRL's id (path,
+// segment), so a VRL's estimate does not depend on which other VRLs exist:
+// vrl_ms's order layers below m are bitwise vrl's (tests/physics/vrl_ms_test.cpp).
+//
+// vrl_ms (tables mode; PHYSICS.md "How integrators use them"; parameters
+// ms_order = m, table_photons, table_tolerance, ms_samples): light paths
+// stop once no later segment is needed (k > 0 and k + 2 >= m); VRLs with k
+// events feed the VRL estimator only for orders k + 2 < m. Every k = 0 VRL
+// is also the source of the segment table R_m over its chord (the
+// attenuated ray from its start to the next surface, power = throughput at
+// its start: the table has the attenuation built in), which adds orders >= m
+// on camera-prefix segments in the same medium (vrl_ms_gather.h) to "color"
+// and "ms". Order 1 and the surface branch are vrl's. The tables assume an
+// unbounded medium: near boundaries, and for VRLs in other media (left out),
+// the ms layer is biased (PHYSICS.md, "Where tables are wrong").
 #include "integrators/vrl/vrl.h"
+
+#include <array>
+#include <stdexcept>
+#include <string>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -54,6 +74,7 @@
 #include "integrators/common/media_sampling.h"
 #include "integrators/common/path_params.h"
 #include "integrators/vrl/vrl_sampling.h"
+#include "mstables/table_set.h"
 
 namespace haze {
 
@@ -69,6 +90,14 @@ inline RGB VrlLengthWeight(const Medium& m, double v) {
   const double p = tr.Average();
   return p > 0 ? tr / p : RGB(0);
 }
+
+// Two uniforms for (VRL id, use tag, sample) from a camera segment's key.
+inline std::array<double, 2> KeyedUniforms(uint64_t key, uint64_t id, uint32_t tag, uint32_t sample) {
+  const auto b =
+      Philox4x32({uint32_t(id), uint32_t(id >> 32), tag, sample}, {uint32_t(key), uint32_t(key >> 32)});
+  return {double(((uint64_t(b[0]) << 32) | b[1]) >> 11) * 0x1.0p-53,
+          double(((uint64_t(b[2]) << 32) | b[3]) >> 11) * 0x1.0p-53};
+}
 }  // namespace
 
 std::vector<ParamSpec> VrlIntegrator::Params() {
@@ -83,8 +112,20 @@ std::vector<ParamSpec> VrlIntegrator::Params() {
   return params;
 }
 
+std::vector<ParamSpec> VrlIntegrator::MsParams() {
+  std::vector<ParamSpec> params = Params();
+  params.push_back({"ms_samples",
+                    ParamSpec::Type::kInt,
+                    "1",
+                    1,
+                    64,
+                    {},
+                    "table-part samples per camera segment and k = 0 VRL"});
+  return params;
+}
+
 VrlIntegrator::VrlIntegrator(const Scene& scene, const RenderSettings& settings,
-                             const IntegratorParams& params)
+                             const IntegratorParams& params, bool tables)
     : Integrator(scene, settings),
       max_depth_(params.Int("max_depth")),
       rr_depth_(params.Int("rr_depth")),
@@ -97,6 +138,21 @@ VrlIntegrator::VrlIntegrator(const Scene& scene, const RenderSettings& settings,
     light_stacks_.push_back(positional ? MediumStackAt(scene, light.position)
                                        : MediumStack(scene.camera_medium));
   }
+  if (!tables) return;
+  tables_ = true;
+  ms_order_ = params.Int("ms_order");
+  ms_samples_ = params.Int("ms_samples");
+  if (!settings.tables) throw std::invalid_argument("vrl_ms needs the multiple-scattering tables");
+  if (!settings.layout.has_ms_layer())
+    throw std::invalid_argument("vrl_ms needs a film layout with the ms layer");
+  // The table mixes all orders >= m: it is on or off as a whole.
+  const bool covers = settings.min_order <= ms_order_ && settings.max_order < 0;
+  const bool below = settings.max_order >= 0 && settings.max_order < ms_order_;
+  if (!covers && !below)
+    throw std::invalid_argument("vrl_ms: the order range must contain all orders >= ms_order (" +
+                                std::to_string(ms_order_) + ") or none of them");
+  ms_on_ = covers;
+  ms_tables_ = CollectSegmentTables(scene, *settings.tables, ms_order_);
 }
 
 std::unique_ptr<PassState> VrlIntegrator::CreatePassState() const {
@@ -142,17 +198,20 @@ void VrlIntegrator::TraceLightPath(int64_t pass, uint64_t path, std::vector<Vrl>
   const double beta_start = beta.MaxComponent();
   Ray ray{origin, em.d, kInf};
   int order = 0, depth = 0;
+  uint32_t segment = 0;
 
-  while (!OrderBeyondRange(order + 2)) {  // a VRL with k events gives order k + 2
+  // A VRL with k events gives order k + 2.
+  while (!OrderBeyondRange(order + 2) && NeedsSegments(order)) {
     SurfaceHit hit;
     const bool found = scene_.Intersect(ray, &hit);
     const int medium_index = stack.Current();
     if (medium_index >= 0) {
       const Medium& medium = scene_.media[size_t(medium_index)];
-      const FreeFlight flight = SampleFreeFlight(medium, found ? hit.t : kInf, rng);
+      const double chord = found ? hit.t : kInf;
+      const FreeFlight flight = SampleFreeFlight(medium, chord, rng);
       // A zero-extinction channel can send the flight to infinity: no VRL then.
       if (!medium.sigma_s.IsBlack() && std::isfinite(flight.t) && flight.t > 0)
-        out.push_back({ray.o, ray.d, flight.t, beta, medium_index, order});
+        out.push_back({ray.o, ray.d, flight.t, beta, medium_index, order, chord, (path << 32) | segment++});
       beta *= flight.weight;
       if (beta.IsBlack()) break;
       if (flight.scattered) {
@@ -311,17 +370,29 @@ void VrlIntegrator::GatherSegment(const Walk& w, double tmax, int pixel, Rng& rn
     }
   }
 
-  // Light whose last event was on a VRL.
+  // Light whose last event was on a VRL; the table part from k = 0 VRLs.
+  const uint64_t key = rng.NextU64();
   if (vrls.empty()) return;
+  const int medium_index = w.stack.Current();
+  const MsSegmentTables* ms =
+      ms_on_ && ms_tables_[size_t(medium_index)].any() ? &ms_tables_[size_t(medium_index)] : nullptr;
+  RGB ms_sum;
   const int buckets = settings_.layout.order_buckets();
   const int local = std::min(buckets, kMaxLocalOrders - 1);
   RGB sums[kMaxLocalOrders];
   int lo = kMaxLocalOrders, hi = -1;
   for (const Vrl& vrl : vrls) {
+    if (ms && vrl.prior_events == 0 && vrl.medium == medium_index) {
+      for (int i = 0; i < ms_samples_; ++i) {
+        const auto u = KeyedUniforms(key, vrl.id, 1, uint32_t(i));
+        const double u_pick = (i + u[0]) / ms_samples_;  // stratified over the strategies
+        ms_sum += EstimateMsSegment(*ms, vrl.o, vrl.d, vrl.chord, vrl.power, o, d, tmax, u_pick, u[1]);
+      }
+    }
     const int order = vrl.prior_events + 2;
-    if (!OrderInRange(order)) continue;
-    const double u1 = rng.Uniform(), u2 = rng.Uniform();
-    RGB c = w.beta * VrlContribution(vrl, o, d, tmax, m, w.stack, u1, u2);
+    if (!OrderInRange(order) || (tables_ && order >= ms_order_)) continue;
+    const auto u = KeyedUniforms(key, vrl.id, 0, 0);
+    RGB c = w.beta * VrlContribution(vrl, o, d, tmax, m, w.stack, u[0], u[1]);
     if (c.IsBlack()) continue;
     if (clamp_ > 0) {
       const double mx = c.MaxComponent();
@@ -338,6 +409,7 @@ void VrlIntegrator::GatherSegment(const Walk& w, double tmax, int pixel, Rng& rn
   }
   for (int k = lo; k <= hi; ++k)
     if (!sums[k].IsBlack()) image.AddContribution(pixel, k, sums[k]);  // orders checked above
+  if (!ms_sum.IsBlack()) image.AddTableContribution(pixel, w.beta * ms_sum / double(ms_samples_));
 }
 
 void VrlIntegrator::TraceWalk(Walk w, int pixel, Rng& rng, const std::vector<Vrl>& vrls,

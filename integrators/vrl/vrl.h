@@ -1,5 +1,6 @@
-// vrl: virtual ray lights (Novak et al. 2012), unbiased. Parameters and the
-// method are documented at the top of vrl.cpp.
+// vrl: virtual ray lights (Novak et al. 2012), unbiased; vrl_ms: the same
+// class in tables mode (VRL for orders < m, segment tables for >= m).
+// Parameters and the method are documented at the top of vrl.cpp.
 #pragma once
 
 #include <vector>
@@ -8,6 +9,7 @@
 #include "engine/scene/medium_stack.h"
 #include "integrators/integrator.h"
 #include "integrators/registry.h"
+#include "integrators/vrl/vrl_ms_gather.h"
 
 namespace haze {
 
@@ -22,6 +24,8 @@ struct Vrl {
   RGB power;
   int medium = -1;
   int prior_events = 0;  // k: volume events on the light path before o
+  double chord = kInf;   // distance from o to the next surface along d (the table source's extent)
+  uint64_t id = 0;       // light path index << 32 | segment index: keys its gather uniforms
 };
 
 /// The VRLs of one pass, ordered by light-path index (chunks are filled in
@@ -33,8 +37,13 @@ struct VrlPassState final : PassState {
 
 class VrlIntegrator : public Integrator {
  public:
-  VrlIntegrator(const Scene& scene, const RenderSettings& settings, const IntegratorParams& params);
+  /// tables: vrl_ms (needs settings.tables, built for params' ms_order, and
+  /// a layout with the "ms" layer).
+  VrlIntegrator(const Scene& scene, const RenderSettings& settings, const IntegratorParams& params,
+                bool tables = false);
   static std::vector<ParamSpec> Params();
+  /// vrl_ms: Params() plus the table part's own.
+  static std::vector<ParamSpec> MsParams();
 
   bool HasLightPass() const override { return true; }
   std::unique_ptr<PassState> CreatePassState() const override;
@@ -78,10 +87,18 @@ class VrlIntegrator : public Integrator {
                      const MediumStack& stack, int light, Point2 u) const;
   void Add(PassImage& image, int pixel, int order, RGB value) const;
 
+  /// Tables mode: does the light path still need segments after k events?
+  bool NeedsSegments(int k) const { return !tables_ || k == 0 || k + 2 < ms_order_; }
+
   int max_depth_;
   int rr_depth_;
   int vrl_paths_;
   double clamp_;
+  bool tables_ = false;                     // vrl_ms
+  bool ms_on_ = false;                      // the order range covers the table part (orders >= m)
+  int ms_order_ = 0;                        // m
+  int ms_samples_ = 1;                      // samples of the table part per (camera segment, k = 0 VRL)
+  std::vector<MsSegmentTables> ms_tables_;  // per medium
   Vec3 scene_center_;
   double scene_radius_;
   std::vector<MediumStack> light_stacks_;  // delta lights: the media around their origin

@@ -162,6 +162,27 @@ TEST_F(ExperimentTest, SigkillAtTwentyMomentsThenResumeLosesNothing) {
   EXPECT_GE(*std::max_element(kept_counts.begin(), kept_counts.end()), 1);
 }
 
+TEST_F(ExperimentTest, TableMethodsBuildTablesOnceAndMeasureOrdersAboveM) {
+  json m = Tiny();
+  m["methods"] = {
+      {{"id", "ms"}, {"integrator", "vrl_ms"}, {"params", {{"table_photons", 2048}, {"vrl_paths", 8}}}}};
+  m["budget"] = {{"passes", 2}};
+  const std::string env = Env() + " HAZE_CACHE_DIR=" + (dir_.path() / "tables").string();
+  const auto r = RunHaze("run " + Write(m) + " -q -o " + Out("t"), env);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json res = Read(Out("t/results.json"));
+  ASSERT_EQ(res["tables"].size(), 2u);  // one tables stage per job, timed apart
+  EXPECT_GT(res["tables"][0]["built"].get<int>(), 0);
+  EXPECT_EQ(res["tables"][1]["built"], 0);  // the second seed loads what the first built
+  EXPECT_EQ(res["tables"][1]["from_cache"], res["tables"][0]["built"]);
+  for (const json& j : res["jobs"]) {
+    EXPECT_GT(j["table_seconds"].get<double>(), 0);
+    const json& metrics = j["final"]["metrics"];
+    EXPECT_TRUE(metrics.contains("orders>=3")) << metrics.dump();
+    EXPECT_FALSE(metrics.contains("ms")) << "the reference has no ms layer: it is measured within orders>=3";
+  }
+}
+
 TEST_F(ExperimentTest, SnapshotsKeepEachCheckpointsImage) {
   json m = Tiny();
   m["checkpoints"] = {{"passes", {2, 5}}, {"snapshots", true}};

@@ -12,7 +12,6 @@
 #include <fstream>
 #include <map>
 #include <random>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -191,11 +190,49 @@ void MakeResults(const fs::path& dir) {
   std::ofstream(dir / "results.json") << results.dump(2);
 }
 
+// Plain string scanning, no std::regex: libstdc++'s regex recurses once per
+// character and overflows the stack (seen under ASan) on the report's long
+// data: URIs and SVG blocks.
+bool IsAttributeNameChar(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == ':' || c == '-';
+}
+
+// Every name="value" attribute in `text`, in order.
+std::vector<std::pair<std::string, std::string>> Attributes(const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (size_t pos = text.find("=\""); pos != std::string::npos; pos = text.find("=\"", pos)) {
+    size_t start = pos;
+    while (start > 0 && IsAttributeNameChar(text[start - 1])) --start;
+    const size_t end = text.find('"', pos + 2);
+    if (end == std::string::npos) break;
+    if (start < pos) out.emplace_back(text.substr(start, pos - start), text.substr(pos + 2, end - pos - 2));
+    pos = end + 1;
+  }
+  return out;
+}
+
+// The [begin, end) ranges of `open` ... `close` (close included).
+std::vector<std::string> Blocks(const std::string& text, const std::string& open, const std::string& close) {
+  std::vector<std::string> out;
+  for (size_t b = text.find(open); b != std::string::npos; b = text.find(open, b + 1)) {
+    const size_t e = text.find(close, b);
+    if (e == std::string::npos) break;
+    out.push_back(text.substr(b, e + close.size() - b));
+  }
+  return out;
+}
+
+size_t Count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
 std::map<std::string, int> ChartCounts(const std::string& html) {
   std::map<std::string, int> counts;
-  const std::regex svg(R"(<svg class="chart"[^>]*data-chart="([^"]+)\")");
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), svg); it != std::sregex_iterator(); ++it)
-    ++counts[(*it)[1]];
+  for (const std::string& tag : Blocks(html, "<svg class=\"chart\"", ">"))
+    for (const auto& [name, value] : Attributes(tag))
+      if (name == "data-chart") ++counts[value];
   return counts;
 }
 
@@ -221,17 +258,12 @@ std::vector<uint8_t> DecodeBase64(const std::string& text) {
 // Every SVG attribute value, lower-cased, that contains "nan" or "inf".
 std::vector<std::string> NonFiniteAttributes(const std::string& html) {
   std::vector<std::string> bad;
-  const std::regex svg_block(R"(<svg[\s\S]*?</svg>)"), attribute(R"re([\w:-]+="([^"]*)")re");
-  for (auto s = std::sregex_iterator(html.begin(), html.end(), svg_block); s != std::sregex_iterator(); ++s) {
-    const std::string block = (*s)[0];
-    for (auto a = std::sregex_iterator(block.begin(), block.end(), attribute); a != std::sregex_iterator();
-         ++a) {
-      std::string value = (*a)[1];
+  for (const std::string& block : Blocks(html, "<svg", "</svg>"))
+    for (auto [name, value] : Attributes(block)) {
       for (char& ch : value) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
       if (value.find("nan") != std::string::npos || value.find("inf") != std::string::npos)
-        bad.push_back((*a)[0]);
+        bad.push_back(name + "=\"" + value + "\"");
     }
-  }
   return bad;
 }
 
@@ -251,28 +283,29 @@ TEST(ReportTest, SyntheticResultsProduceCompleteSelfContainedHtml) {
   EXPECT_EQ(ChartCounts(html), kExpectedCharts);
   EXPECT_EQ(html.find("http://"), std::string::npos);
   EXPECT_EQ(html.find("https://"), std::string::npos);
-  const std::regex resource(R"re(\s(?:src|href)\s*=\s*"([^"]*)")re");
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), resource); it != std::sregex_iterator();
-       ++it) {
-    const std::string target = (*it)[1];
+  for (const auto& [name, target] : Attributes(html)) {
+    if (name != "src" && name != "href") continue;
     EXPECT_TRUE(target.rfind("data:image/png;base64,", 0) == 0 || target.rfind("#", 0) == 0)
         << target.substr(0, 80);
   }
 
   // No NaN/Inf in any attribute of any SVG (coordinates above all).
   EXPECT_EQ(NonFiniteAttributes(html), std::vector<std::string>{});
-  const std::regex svg_open("<svg");
-  EXPECT_EQ(std::distance(std::sregex_iterator(html.begin(), html.end(), svg_open), std::sregex_iterator()),
-            8);
+  EXPECT_EQ(Count(html, "<svg"), 8u);
 
   // Every data: URI is a decodable PNG. Block 0.9: ref + 2 images (one file missing), 2 error maps, 3
   // crops; block 0.99: ref + 3 images, 3 maps, 4 crops; a colour scale each.
-  const std::regex data_uri(R"(data:([^;,"]*);base64,([A-Za-z0-9+/=]*))");
   int pngs = 0;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), data_uri); it != std::sregex_iterator();
-       ++it) {
-    EXPECT_EQ((*it)[1], "image/png");
-    const std::vector<uint8_t> bytes = DecodeBase64((*it)[2]);
+  for (size_t at = html.find("data:"); at != std::string::npos; at = html.find("data:", at + 5)) {
+    // data:<type without ; , or ">;base64,<payload>, as the CSP's "img-src data:;" is not one.
+    const size_t semi = html.find_first_of(";,\"", at + 5);
+    if (semi == std::string::npos || html.compare(semi, 8, ";base64,") != 0) continue;
+    EXPECT_EQ(html.substr(at + 5, semi - at - 5), "image/png");
+    size_t end = semi + 8;
+    while (end < html.size() && (std::isalnum(static_cast<unsigned char>(html[end])) || html[end] == '+' ||
+                                 html[end] == '/' || html[end] == '='))
+      ++end;
+    const std::vector<uint8_t> bytes = DecodeBase64(html.substr(semi + 8, end - semi - 8));
     const uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
     ASSERT_GE(bytes.size(), 8u);
     EXPECT_TRUE(std::equal(signature, signature + 8, bytes.begin()));

@@ -1,0 +1,299 @@
+// vrl_ms (VRL + segment tables, PHYSICS.md "How integrators use them"):
+// (a) its order layers below m are bitwise vrl's (same seeds: the exact part
+//     samples the same light paths with the same per-VRL uniforms);
+// (b) its "ms" layer against volpath's orders >= m in an infinite medium
+//     (camera and a small lamp inside), for m = 3, 4, 5;
+// (c) the table part's 1D estimator is unbiased with respect to the table,
+//     follows the sigma_t scaling law and is linear in the source power.
+// Tables are small (grid 16 x 32 x 8 x 6, 2^16 photons) and cached in a
+// temporary directory.
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "engine/core/rng.h"
+#include "integrators/vrl/vrl_ms_gather.h"
+#include "mstables/table_builder.h"
+#include "mstables/table_set.h"
+#include "tests/common/temp_dir.h"
+#include "tests/physics/render_helpers.h"
+
+namespace haze::test {
+namespace {
+
+// Bias of the small tables in the infinite-medium test, measured with
+// 200000 volpath and 12 x 64 vrl_ms passes: ms / volpath = 0.978, 0.982,
+// 0.984 (+- 0.004) for m = 3, 4, 5 (grid interpolation and photon noise of
+// 2^16-photon 16 x 32 x 8 x 6 tables; the lamp's shadow is below that).
+constexpr double kTableBias = 0.03;
+
+TableGrid SmallGrid() {
+  TableGrid g;
+  g.n_rho = 16;
+  g.n_z = 32;
+  g.n_cos = 8;
+  g.n_phi = 6;
+  return g;
+}
+
+struct MsRendered {
+  std::unique_ptr<Scene> scene;
+  std::unique_ptr<TableSet> tables;
+  Film film;
+};
+
+// Render's twin for entries that use tables: the tables stage as in
+// jobs/render_job.cpp, with a small grid and a cache in `cache_dir`.
+MsRendered RenderMs(const std::string& scene_json, const std::string& integrator, int64_t passes,
+                    std::map<std::string, std::string> params, uint64_t seed, int order_layers,
+                    const std::string& cache_dir) {
+  MsRendered r;
+  r.scene = SceneFromJson(scene_json);
+  const IntegratorEntry& entry = FindIntegrator(integrator);
+  if (entry.uses_ms_tables && !params.count("table_photons")) params["table_photons"] = "65536";
+  const IntegratorParams p = ResolveParams(entry, params);
+  RenderSettings settings;
+  settings.seed = seed;
+  settings.layout =
+      FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers, entry.uses_ms_tables);
+  settings.min_order = p.Int("min_order");
+  settings.max_order = p.Int("max_order");
+  if (entry.uses_ms_tables) {
+    TableOptions options;
+    options.min_order = p.Int("ms_order");
+    options.photons = p.Int("table_photons");
+    options.tolerance = p.Real("table_tolerance");
+    options.grid = SmallGrid();
+    TableCache cache(cache_dir);
+    r.tables = std::make_unique<TableSet>(*r.scene, options, cache);
+    settings.tables = r.tables.get();
+  }
+  auto integ = entry.factory(*r.scene, settings, p);
+  r.film = Film(settings.layout);
+  PipelineOptions options;
+  options.budget.passes = passes;
+  RunPipeline(*integ, options, r.film);
+  return r;
+}
+
+// The index-matched translucent sphere of configs/scenes at 16 x 16 with a
+// chromatic, lower-albedo medium (per-channel tables; every order converges).
+std::string ChromaticSphere() {
+  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/translucent_sphere.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j["camera"]["resolution"] = {16, 16};
+  j["media"][0] = {{"name", "milky"}, {"sigma_a", {0.6, 0.9, 1.2}}, {"sigma_s", {1.4, 1.8, 2.2}}, {"g", 0.3}};
+  return j.dump();
+}
+
+TEST(VrlMs, OrderLayersBelowMAreBitwiseVrls) {
+  TempDir dir;
+  const std::string scene = ChromaticSphere();
+  for (int m : {3, 4}) {
+    const std::map<std::string, std::string> common{{"vrl_paths", "48"}};
+    const Rendered vrl = Render(scene, "vrl", 3, common, 500, 0, m);
+    auto ms_params = common;
+    ms_params["ms_order"] = std::to_string(m);
+    const MsRendered ms = RenderMs(scene, "vrl_ms", 3, ms_params, 500, m, dir.str());
+    const FilmLayout& layout = ms.film.layout();
+    ASSERT_EQ(layout.LayerName(layout.MsLayer()), "ms");
+    for (int k = 0; k < m; ++k) {
+      const int l = layout.OrderLayer(k);
+      ASSERT_EQ(vrl.film.layout().LayerName(l), layout.LayerName(l));
+      EXPECT_GT(ImageMean(ms.film, l, 1).mean, 0) << "m " << m << " " << layout.LayerName(l);
+      for (int p = 0; p < layout.num_pixels(); ++p)
+        ASSERT_EQ(vrl.film.Mean(l, p), ms.film.Mean(l, p))
+            << "m " << m << " " << layout.LayerName(l) << " pixel " << p;
+    }
+    EXPECT_GT(ImageMean(ms.film, layout.MsLayer(), 1).mean, 0) << "m " << m;
+    EXPECT_EQ(ms.film.discarded(), 0);
+  }
+}
+
+TEST(VrlMs, RefusesWithoutTablesAndPartialOrderRanges) {
+  const std::string scene = ChromaticSphere();
+  const IntegratorEntry& entry = FindIntegrator("vrl_ms");
+  EXPECT_TRUE(entry.uses_ms_tables);
+  const auto s = SceneFromJson(scene);
+  RenderSettings settings;
+  settings.layout = FilmLayout(16, 16, 3, true);
+  EXPECT_THROW(entry.factory(*s, settings, ResolveParams(entry, {})), std::invalid_argument);
+  // max_order 4 would cut the table (orders >= 3) in the middle.
+  TempDir dir;
+  EXPECT_THROW(RenderMs(scene, "vrl_ms", 1, {{"max_order", "4"}}, 1, 3, dir.str()), std::invalid_argument);
+  // max_order 2: the table part is off, the layer stays empty.
+  const MsRendered r =
+      RenderMs(scene, "vrl_ms", 1, {{"max_order", "2"}, {"vrl_paths", "8"}}, 1, 3, dir.str());
+  EXPECT_EQ(ImageMean(r.film, r.film.layout().MsLayer(), 1).mean, 0);
+}
+
+// An infinite medium (albedo 0.8, g = 0.3, sigma_t = 1): the camera's medium
+// fills space, a null sphere of the same medium only sets the tables'
+// extent (radius 5: 24 mfp). A small one-sided lamp 2.5 mfp ahead of the
+// camera is the only surface; light absorbed by it is the only thing the
+// tables do not know of.
+std::string InfiniteMedium(double emission) {
+  return R"({
+  "description": "camera and lamp inside an infinite medium",
+  "camera": {"eye": [0, 0, 0], "target": [0, 0, 1], "fov": 50, "resolution": [8, 8]},
+  "camera_medium": "milk",
+  "media": [{"name": "milk", "sigma_a": 0.2, "sigma_s": 0.8, "g": 0.3}],
+  "materials": [{"name": "boundary", "type": "null"}, {"name": "lamp", "type": "diffuse", "reflectance": 0}],
+  "shapes": [
+    {"type": "sphere", "center": [0, 0, 0], "radius": 5, "material": "boundary", "medium": "milk"},
+    {"type": "rectangle", "center": [0.6, 0.3, 2.5], "u": [0.3, 0, 0], "v": [0, -0.3, 0], "material": "lamp",
+     "emission": )" +
+         std::to_string(emission) + R"(}
+  ]
+})";
+}
+
+// Image mean of one layer over `seeds` renders, error from their spread
+// (all pixels of a pass share its VRLs).
+Estimate SeedMean(const std::string& scene, int m, int seeds, int passes, const std::string& cache_dir) {
+  double sum = 0, sum2 = 0;
+  for (int s = 0; s < seeds; ++s) {
+    const MsRendered r =
+        RenderMs(scene, "vrl_ms", passes, {{"ms_order", std::to_string(m)}, {"vrl_paths", "64"}},
+                 700 + uint64_t(s), 3, cache_dir);
+    EXPECT_EQ(r.film.discarded(), 0);
+    const double v = ImageMean(r.film, r.film.layout().MsLayer(), 1).mean;
+    sum += v;
+    sum2 += v * v;
+  }
+  const double mean = sum / seeds;
+  return {mean, std::sqrt(std::max(0.0, (sum2 / seeds - mean * mean) / (seeds - 1)))};
+}
+
+TEST(VrlMs, MsLayerMatchesVolPathOrdersAboveMInAnInfiniteMedium) {
+  TempDir dir;
+  const std::string scene = InfiniteMedium(20);
+  // One volpath run for orders >= 3 with layers order.3, order.4, order.5plus.
+  const Rendered vp = Render(scene, "volpath", 40000, {{"min_order", "3"}}, 800, 0, 5);
+  const FilmLayout& layout = vp.film.layout();
+  double previous = kInf;
+  for (int m : {3, 4, 5}) {
+    const Estimate ms = SeedMean(scene, m, 12, 16, dir.str());
+    // Orders >= m: the sum of layers; the layers of one pass are correlated,
+    // so their standard errors add (an upper bound).
+    Estimate ref;
+    for (int l = layout.OrderLayer(m); l <= layout.OrderLayer(5); ++l) {
+      const Estimate e = ImageMean(vp.film, l, 1);
+      ref.mean += e.mean;
+      ref.se += e.se;
+    }
+    const double se = std::hypot(ms.se, ref.se);
+    std::cout << "m " << m << ": ms layer " << ms.mean << " +- " << ms.se << ", volpath orders >= m "
+              << ref.mean << " +- " << ref.se << ", ratio " << ms.mean / ref.mean << "\n";
+    EXPECT_LT(se, 0.02 * ref.mean) << "m " << m << ": too noisy to be a test";
+    EXPECT_NEAR(ms.mean, ref.mean, 4 * se + kTableBias * ref.mean) << "m " << m;
+    EXPECT_LT(ms.mean, previous) << "m " << m;
+    previous = ms.mean;
+  }
+}
+
+TEST(VrlMs, MsLayerIsLinearInTheLightsPower) {
+  TempDir dir;
+  const std::map<std::string, std::string> params{{"vrl_paths", "32"}};
+  const MsRendered one = RenderMs(InfiniteMedium(10), "vrl_ms", 2, params, 42, 3, dir.str());
+  const MsRendered two = RenderMs(InfiniteMedium(20), "vrl_ms", 2, params, 42, 3, dir.str());
+  const FilmLayout& layout = one.film.layout();
+  double total = 0;
+  for (int p = 0; p < layout.num_pixels(); ++p) {
+    const RGB a = one.film.Mean(layout.MsLayer(), p), b = two.film.Mean(layout.MsLayer(), p);
+    total += a[1];
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(b[c], 2 * a[c], 1e-6 * a[c]) << "pixel " << p;
+  }
+  EXPECT_GT(total, 0);
+}
+
+// The camera-side estimator alone, on one table in optical units.
+class MsSegmentEstimator : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    TableDefinition def;
+    def.source = SourceType::kSegment;
+    def.albedo = 0.8;
+    def.g = 0.3;
+    def.min_order = 3;
+    def.photons = 1 << 14;
+    def.grid = SmallGrid();
+    def.grid.extent = 8;
+    table_ = new MsTable(BuildTable(def));
+  }
+  static void TearDownTestSuite() { delete table_; }
+  static MsSegmentTables Tables(double sigma_t) {
+    MsSegmentTables t;
+    t.table = {table_, table_, table_};
+    t.sigma_t = RGB(sigma_t);
+    t.shared = true;
+    return t;
+  }
+  // A source segment passing the camera ray at about 0.4 mfp, starting off it.
+  const Vec3 p_{0.5, 0.2, 1.0}, w_ = Normalize(Vec3(-0.4, 0.1, 1.0)), o_{0, 0, 0}, d_{0, 0, 1};
+  const double chord_ = 3, tmax_ = 6;
+  static MsTable* table_;
+};
+MsTable* MsSegmentEstimator::table_ = nullptr;
+
+TEST_F(MsSegmentEstimator, IsUnbiasedWithRespectToTheTable) {
+  // Reference: midpoint rule on 2e5 points (the integrand is bounded for m >= 3).
+  constexpr int kPoints = 200000;
+  double reference = 0;
+  const double dt = tmax_ / kPoints;
+  for (int i = 0; i < kPoints; ++i) {
+    const double t = (i + 0.5) * dt;
+    reference += std::exp(-t) * table_->LookupSegment(p_, w_, chord_, 1.0, o_ + d_ * t, -d_) * dt;
+  }
+  ASSERT_GT(reference, 0);
+  Rng rng(3, 0, 0);
+  constexpr int kSamples = 40000;
+  double sum = 0, sum2 = 0;
+  for (int i = 0; i < kSamples; ++i) {
+    const double u_pick = rng.Uniform(), u_t = rng.Uniform();
+    const double v = EstimateMsSegment(Tables(1), p_, w_, chord_, RGB(1), o_, d_, tmax_, u_pick, u_t)[1];
+    ASSERT_TRUE(std::isfinite(v) && v >= 0);
+    sum += v;
+    sum2 += v * v;
+  }
+  const double mean = sum / kSamples, se = std::sqrt((sum2 / kSamples - mean * mean) / (kSamples - 1));
+  std::cout << "1D integral: estimator " << mean << " +- " << se << ", quadrature " << reference << "\n";
+  EXPECT_LT(se, 0.01 * reference) << "too noisy to be a test";
+  EXPECT_NEAR(mean, reference, 4 * se);
+}
+
+TEST_F(MsSegmentEstimator, FollowsTheSigmaTScalingLawAndIsLinearInPower) {
+  // The same optical configuration at sigma_t = 0.5 and 2 (lengths / sigma_t):
+  // S scales as sigma_t^3, dt as 1 / sigma_t, so the integral as sigma_t^2.
+  Rng rng(4, 0, 0);
+  for (int i = 0; i < 200; ++i) {
+    const double u_pick = rng.Uniform(), u_t = rng.Uniform();
+    const double unit = EstimateMsSegment(Tables(1), p_, w_, chord_, RGB(1), o_, d_, tmax_, u_pick, u_t)[0];
+    for (double sigma : {0.5, 2.0}) {
+      const double scaled = EstimateMsSegment(Tables(sigma), p_ / sigma, w_, chord_ / sigma, RGB(1), o_, d_,
+                                              tmax_ / sigma, u_pick, u_t)[0];
+      EXPECT_NEAR(scaled, sigma * sigma * unit, 1e-9 * unit + 1e-300)
+          << "sigma_t " << sigma << " sample " << i;
+    }
+    // Per channel: power (1, 2, 0.5); the per-channel path agrees with the shared one.
+    MsSegmentTables per_channel = Tables(1);
+    per_channel.shared = false;
+    const RGB c = EstimateMsSegment(per_channel, p_, w_, chord_, RGB(1, 2, 0.5), o_, d_, tmax_, u_pick, u_t);
+    EXPECT_NEAR(c[0], unit, 1e-12 * unit);
+    EXPECT_NEAR(c[1], 2 * unit, 1e-12 * unit);
+    EXPECT_NEAR(c[2], 0.5 * unit, 1e-12 * unit);
+  }
+  // A channel without a table (it does not scatter) adds nothing.
+  MsSegmentTables missing = Tables(1);
+  missing.shared = false;
+  missing.table[2] = nullptr;
+  EXPECT_EQ(EstimateMsSegment(missing, p_, w_, chord_, RGB(1), o_, d_, tmax_, 0.3, 0.4)[2], 0.0);
+}
+
+}  // namespace
+}  // namespace haze::test
