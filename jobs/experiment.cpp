@@ -228,6 +228,7 @@ std::string JobHash(const ExperimentJob& job, const Manifest& m, const ScenePoin
       {"seed", job.seed},
       {"passes", m.budget.passes},
       {"seconds", m.budget.seconds},
+      {"charge_tables", m.charge_tables},
       {"cp_seconds", m.checkpoints.seconds},
       {"cp_passes", m.checkpoints.passes},
       {"reference", point.ref_key},
@@ -261,8 +262,8 @@ json JobEntry(const ExperimentJob& job, const std::string& status, const json& s
   if (sidecar.is_object()) {
     if (sidecar.contains("params")) e["params"] = sidecar["params"];
     if (sidecar.contains("error")) e["error"] = sidecar["error"];
-    for (const char* k :
-         {"passes", "cpu_seconds", "table_seconds", "tables", "discarded_samples", "checkpoints", "final"})
+    for (const char* k : {"passes", "cpu_seconds", "table_seconds", "tables", "render_budget_seconds",
+                          "discarded_samples", "checkpoints", "final"})
       if (sidecar.contains(k)) e[k] = sidecar[k];
     if (sidecar.contains("wall_seconds")) e["render_seconds"] = sidecar["wall_seconds"];
     if (status == "done") e["time_to_error"] = TimeToErrorJson(sidecar, m.metrics.thresholds);
@@ -419,20 +420,22 @@ ExperimentSummary RunExperiment(const ExperimentOptions& o) {
   fs::create_directories(dir / "jobs");
   WriteTextAtomically(dir / "manifest.json", m.json.dump(2) + "\n");
 
-  json results = {{"format", "haze-results-1"},
-                  {"name", m.name},
-                  {"description", m.description},
-                  {"haze_version", kVersion},
-                  {"manifest_file", fs::absolute(m.file).string()},
-                  {"manifest", m.json},
-                  {"started_at", UtcNow()},
-                  {"machine", MachineJson()},
-                  {"budget", {{"seconds", m.budget.seconds}, {"passes", m.budget.passes}}},
-                  {"thresholds", m.metrics.thresholds},
-                  {"mask", m.metrics.mask},
-                  {"epsilon", m.metrics.epsilon},
-                  {"tables", json::array()},
-                  {"references", json::array()}};
+  json results = {
+      {"format", "haze-results-1"},
+      {"name", m.name},
+      {"description", m.description},
+      {"haze_version", kVersion},
+      {"manifest_file", fs::absolute(m.file).string()},
+      {"manifest", m.json},
+      {"started_at", UtcNow()},
+      {"machine", MachineJson()},
+      {"budget",
+       {{"seconds", m.budget.seconds}, {"passes", m.budget.passes}, {"charge_tables", m.charge_tables}}},
+      {"thresholds", m.metrics.thresholds},
+      {"mask", m.metrics.mask},
+      {"epsilon", m.metrics.epsilon},
+      {"tables", json::array()},
+      {"references", json::array()}};
   if (o.resume && fs::exists(results_path)) {
     const json old = ReadSidecar(results_path);
     if (old.is_object() && old.contains("started_at")) results["started_at"] = old["started_at"];
@@ -532,6 +535,7 @@ ExperimentSummary RunExperiment(const ExperimentOptions& o) {
     req.integrator = job.method->integrator;
     req.params = job.params;
     req.budget = m.budget;
+    req.charge_tables = m.charge_tables;
     req.seed = job.seed;
     req.threads = o.threads;
     req.order_layers = m.order_layers;

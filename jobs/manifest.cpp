@@ -39,8 +39,9 @@ std::string CheckedId(ParamView& v, const std::set<std::string>& taken) {
   return id;
 }
 
-RenderBudget ParseBudget(ParamView v) {
+RenderBudget ParseBudget(ParamView v, bool* charge_tables = nullptr) {
   RenderBudget b;
+  if (charge_tables) *charge_tables = v.Bool("charge_tables", false);
   const bool has_seconds = v.Has("seconds"), has_passes = v.Has("passes");
   if (has_seconds == has_passes) v.Fail("", "expected exactly one of \"seconds\" or \"passes\"");
   if (has_seconds) {
@@ -371,7 +372,9 @@ Manifest LoadManifest(const std::string& path) {
   }
   if (m.methods.empty()) root.Fail("methods", "expected at least one method");
 
-  m.budget = ParseBudget(root.Object("budget"));
+  m.budget = ParseBudget(root.Object("budget"), &m.charge_tables);
+  if (m.charge_tables && m.budget.seconds <= 0)
+    root.Fail("budget", "\"charge_tables\" needs a time budget (\"seconds\")");
   if (root.Has("checkpoints")) {
     ParamView c = root.Object("checkpoints");
     m.checkpoints = ParseCheckpoints(&c, m.budget);

@@ -70,6 +70,7 @@ struct Manifest {
   std::vector<ManifestScene> scenes;
   std::vector<ManifestMethod> methods;
   RenderBudget budget;
+  bool charge_tables = false;  // time budgets: a job's tables stage counts against its seconds
   CheckpointSchedule checkpoints;
   std::vector<uint64_t> seeds;
   std::vector<SweepBlock> sweeps;

@@ -1,5 +1,6 @@
 #include "jobs/render_job.h"
 
+#include <algorithm>
 #include <ctime>
 #include <filesystem>
 #include <stdexcept>
@@ -24,6 +25,10 @@ std::string SidecarPath(const std::string& exr_path) { return fs::path(exr_path)
 std::string PreviewPath(const std::string& exr_path) { return fs::path(exr_path).replace_extension(".png"); }
 
 namespace {
+
+// What a time budget leaves for rendering once the tables stage is charged
+// to it; never 0, so a job whose tables ate its budget still renders a pass.
+double ChargedSeconds(double budget, double table_seconds) { return std::max(1e-9, budget - table_seconds); }
 
 std::string Hex64(uint64_t v) {
   char buf[17];
@@ -56,7 +61,10 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["width"] = film.layout().width();
   j["height"] = film.layout().height();
   j["order_layers"] = film.layout().order_buckets();
-  j["budget"] = {{"passes", req.budget.passes}, {"seconds", req.budget.seconds}};
+  j["budget"] = {
+      {"passes", req.budget.passes}, {"seconds", req.budget.seconds}, {"charge_tables", req.charge_tables}};
+  if (req.charge_tables && tables && req.budget.seconds > 0)
+    j["render_budget_seconds"] = ChargedSeconds(req.budget.seconds, tables->seconds());
   j["wall_seconds"] = stats.render_seconds;
   j["cpu_seconds"] = stats.cpu_seconds;
   j["checkpoint_seconds"] = stats.checkpoint_seconds;
@@ -147,6 +155,8 @@ RenderResult RunRender(const RenderRequest& req) {
   Film film(settings.layout);
   PipelineOptions options;
   options.budget = req.budget;
+  if (req.charge_tables && tables && req.budget.seconds > 0)  // equal time including precomputation
+    options.budget.seconds = ChargedSeconds(req.budget.seconds, tables->seconds());
   options.first_pass = req.first_pass;
   options.checkpoint_interval = req.checkpoint_interval;
   options.checkpoint_seconds = req.checkpoint_seconds;

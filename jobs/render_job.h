@@ -21,6 +21,7 @@ struct RenderRequest {
   std::string integrator = "volpath";
   std::map<std::string, std::string> params;  // --set key=value
   RenderBudget budget;
+  bool charge_tables = false;  // seconds budgets: the tables stage's time is taken from budget.seconds
   uint64_t seed = 1;
   int threads = 0;  // 0: all cores
   int64_t first_pass = 0;

@@ -183,6 +183,27 @@ TEST_F(ExperimentTest, TableMethodsBuildTablesOnceAndMeasureOrdersAboveM) {
   }
 }
 
+TEST_F(ExperimentTest, ChargedTablesComeOutOfTheTimeBudget) {
+  json m = Tiny();
+  m["methods"] = {
+      {{"id", "ms"}, {"integrator", "vrl_ms"}, {"params", {{"table_photons", 2048}, {"vrl_paths", 8}}}}};
+  m["budget"] = {{"seconds", 0.5}, {"charge_tables", true}};
+  m["seeds"] = 1;
+  const std::string env = Env() + " HAZE_CACHE_DIR=" + (dir_.path() / "tables").string();
+  const auto r = RunHaze("run " + Write(m) + " -q -o " + Out("c"), env);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json job = Read(Out("c/results.json"))["jobs"][0];
+  EXPECT_GE(job["passes"].get<int>(), 1);  // even when the tables took the whole budget
+  EXPECT_DOUBLE_EQ(job["render_budget_seconds"].get<double>(),
+                   std::max(1e-9, 0.5 - job["table_seconds"].get<double>()));
+  json passes = Tiny();
+  passes["budget"]["charge_tables"] = true;  // meaningless with a pass budget: refused
+  const auto bad = RunHaze("validate " + Write(passes, "p.json"));
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("/budget: \"charge_tables\" needs a time budget"), std::string::npos)
+      << bad.output;
+}
+
 TEST_F(ExperimentTest, SnapshotsKeepEachCheckpointsImage) {
   json m = Tiny();
   m["checkpoints"] = {{"passes", {2, 5}}, {"snapshots", true}};
