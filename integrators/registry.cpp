@@ -16,7 +16,28 @@ std::vector<ParamSpec> TableParams() {
       {"ms_order", T::kInt, "3", 2, 64, {}, "handover order m: the tables carry volume orders >= m"},
       {"table_photons", T::kInt, "1048576", 1024, 1e9, {}, "photons per multiple-scattering table"},
       {"table_tolerance", T::kReal, "0.01", 1e-4, 0.5, {}, "table compression error per cell, relative"},
+      {"ms_boundary",
+       T::kChoice,
+       "halfspace",
+       0,
+       0,
+       {"none", "image", "halfspace"},
+       "table lookups near the medium's boundary (ms_boundary.h): none (unbounded medium), image "
+       "(extrapolated-boundary image, A from F_dr), halfspace (image + traced Fresnel gain)"},
   };
+}
+
+TableOptions TableOptionsFor(const IntegratorParams& params) {
+  TableOptions options;
+  options.min_order = params.Int("ms_order");
+  options.photons = params.Int("table_photons");
+  options.tolerance = params.Real("table_tolerance");
+  options.halfspace_gains = params.Choice("ms_boundary") == "halfspace";
+  // Not the render seed: a table is a property of the material (its
+  // statistical error is in its header), so every seed of a study shares
+  // one cached table instead of rebuilding it.
+  options.seed = 1;
+  return options;
 }
 
 std::vector<ParamSpec> CommonParams() {

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "integrators/integrator.h"
+#include "mstables/table_set.h"
 
 namespace haze {
 
@@ -63,6 +64,9 @@ IntegratorParams ResolveParams(const IntegratorEntry& entry,
 std::vector<ParamSpec> CommonParams();
 /// Parameters of the tables stage, added to entries with uses_ms_tables.
 std::vector<ParamSpec> TableParams();
+/// The tables stage's options from a table method's resolved parameters
+/// (grid left at its default; the table seed is fixed).
+TableOptions TableOptionsFor(const IntegratorParams& params);
 /// Text for `haze list`.
 std::string DescribeIntegrators();
 

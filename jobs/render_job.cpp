@@ -134,20 +134,14 @@ RenderResult RunRender(const RenderRequest& req) {
   // The tables stage: once, before the first pass, timed apart.
   std::unique_ptr<TableSet> tables;
   if (entry.uses_ms_tables) {
-    TableOptions table_options;
-    table_options.min_order = params.Int("ms_order");
-    table_options.photons = params.Int("table_photons");
-    table_options.tolerance = params.Real("table_tolerance");
-    // Not the render seed: a table is a property of the material (its
-    // statistical error is in its header), so every seed of a study shares
-    // one cached table instead of rebuilding it.
-    table_options.seed = 1;
+    const TableOptions table_options = TableOptionsFor(params);
     TableCache cache(DefaultTableCacheDir());
     ProgressBar table_bar("tables", req.progress);
     tables = std::make_unique<TableSet>(*scene, table_options, cache, [&](int64_t done, int64_t total) {
       table_bar.Update(double(done) / double(total), std::to_string(done) + " photons");
     });
-    table_bar.Finish(std::to_string(tables->num_tables()) + " tables");
+    table_bar.Finish(std::to_string(tables->num_tables()) + " tables" +
+                     (tables->num_gains() ? ", " + std::to_string(tables->num_gains()) + " halfspace gains" : ""));
     settings.tables = tables.get();
   }
   auto integrator = entry.factory(*scene, settings, params);

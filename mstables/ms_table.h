@@ -69,6 +69,10 @@ class MsTable {
   std::vector<float> values_;  // SingularFactor * S at cell centres
 };
 
+/// atan2(y, x) for y >= 0, in [0, pi], to about 1e-5 rad (the lookups'
+/// azimuth).
+double AtanNonNegative(double y, double x);
+
 /// Closed forms the tables must satisfy: the integral of P_m over all space
 /// and directions is albedo^(m-1) / (1 - albedo), of R_m albedo^m / (1 - albedo).
 double ExpectedIntegral(const TableDefinition& def);

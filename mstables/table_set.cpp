@@ -1,5 +1,6 @@
 #include "mstables/table_set.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -16,6 +17,18 @@ double MediumChord(const Scene& scene, int medium) {
   for (const Shape& s : scene.shapes)
     if (s.interior_medium == medium) b.Extend(s.Bounds());
   return b.Empty() ? 0.0 : Length(b.Diagonal());
+}
+
+std::vector<double> DielectricBoundaryIors(const Scene& scene, int medium) {
+  std::vector<double> iors;
+  for (const Shape& s : scene.shapes) {
+    if (s.interior_medium != medium || s.material < 0) continue;
+    const Material& material = scene.materials[size_t(s.material)];
+    if (material.type == MaterialType::kDielectric && material.ior != 1) iors.push_back(material.ior);
+  }
+  std::sort(iors.begin(), iors.end());
+  iors.erase(std::unique(iors.begin(), iors.end()), iors.end());
+  return iors;
 }
 
 double RoundedExtent(double optical_chord) {
@@ -35,6 +48,7 @@ TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& 
   media_.resize(scene.media.size());
   using Key = std::tuple<int, double, double, double>;  // source, albedo, g, extent
   std::map<Key, std::shared_ptr<const MsTable>> shared;
+  GainCache gain_cache;
   for (size_t m = 0; m < scene.media.size(); ++m) {
     const Medium& medium = scene.media[m];
     const double chord = MediumChord(scene, int(m));
@@ -70,8 +84,42 @@ TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& 
         (source == SourceType::kPoint ? media_[m].point : media_[m].segment)[size_t(c)] = slot;
       }
     }
+    if (options.halfspace_gains) BuildGains(scene, int(m), options, gain_cache);
   }
   seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+void TableSet::BuildGains(const Scene& scene, int medium_index, const TableOptions& options,
+                          GainCache& cache) {
+  const Medium& medium = scene.media[size_t(medium_index)];
+  MediumTables& tables = media_[size_t(medium_index)];
+  for (double eta : DielectricBoundaryIors(scene, medium_index)) {
+    std::array<std::shared_ptr<const HalfspaceGain>, 3> per_channel;
+    for (int c = 0; c < 3; ++c) {
+      const MsTable* segment = tables.segment[size_t(c)].get();
+      if (!segment) continue;
+      HalfspaceGainDefinition def;
+      def.albedo = segment->definition().albedo;
+      def.g = medium.g;
+      def.min_order = options.min_order;
+      def.eta = eta;
+      def.extent = segment->definition().grid.extent;
+      def.photons = options.photons;
+      def.seed = options.seed;
+      auto& slot = cache[GainKey{def.albedo, def.g, eta, def.extent}];
+      if (!slot) {
+        slot = std::make_shared<const HalfspaceGain>(def);
+        ++gains_;
+        spdlog::info(
+            "halfspace gain for medium \"{}\" channel {} (albedo {:.4g}, g {}, m {}, IOR {}): {} photons, "
+            "{:.2f} s, relative error {:.2g}",
+            medium.name, c, def.albedo, def.g, def.min_order, eta, def.photons, slot->seconds(),
+            slot->relative_error());
+      }
+      per_channel[size_t(c)] = slot;
+    }
+    tables.gains.emplace_back(eta, per_channel);
+  }
 }
 
 }  // namespace haze

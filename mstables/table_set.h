@@ -10,11 +10,14 @@
 #pragma once
 
 #include <array>
+#include <map>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "engine/scene/scene.h"
+#include "mstables/halfspace_gain.h"
 #include "mstables/table_cache.h"
 
 namespace haze {
@@ -25,11 +28,23 @@ struct TableOptions {
   uint64_t seed = 1;
   double tolerance = 0.01;  // codec error per cell, relative
   TableGrid grid;           // resolution; the extent is set per medium and channel
+  // ms_boundary = halfspace: the Fresnel gains of each medium's dielectric
+  // boundaries (halfspace_gain.h), traced with as many photons as a table.
+  bool halfspace_gains = false;
 };
 
 struct MediumTables {
   // Per channel; null where the channel does not scatter.
   std::array<std::shared_ptr<const MsTable>, 3> point, segment;
+  // Per distinct IOR of the medium's dielectric boundaries (halfspace_gains):
+  // that IOR and its per-channel gains (null where the channel does not scatter).
+  std::vector<std::pair<double, std::array<std::shared_ptr<const HalfspaceGain>, 3>>> gains;
+  /// The gain of boundary IOR eta for channel c; null if there is none.
+  const HalfspaceGain* Gain(double eta, int c) const {
+    for (const auto& [ior, per_channel] : gains)
+      if (ior == eta) return per_channel[size_t(c)].get();
+    return nullptr;
+  }
 };
 
 class TableSet {
@@ -46,12 +61,22 @@ class TableSet {
   int tables_loaded() const { return loaded_; }
   /// Distinct tables (after sharing).
   int num_tables() const { return built_ + loaded_; }
+  /// Halfspace gains traced (they are not cached on disk).
+  int num_gains() const { return gains_; }
 
  private:
+  using GainKey = std::tuple<double, double, double, double>;  // albedo, g, eta, extent
+  using GainCache = std::map<GainKey, std::shared_ptr<const HalfspaceGain>>;
+  void BuildGains(const Scene& scene, int medium, const TableOptions& options, GainCache& cache);
+
   std::vector<MediumTables> media_;
   double seconds_ = 0;
-  int built_ = 0, loaded_ = 0;
+  int built_ = 0, loaded_ = 0, gains_ = 0;
 };
+
+/// The IORs (eta_inside / eta_outside, != 1) of the dielectric shapes that
+/// hold `medium`, ascending and distinct.
+std::vector<double> DielectricBoundaryIors(const Scene& scene, int medium);
 
 /// Largest chord of the region a medium fills, in scene units: the diagonal
 /// of the bounds of the shapes holding it (of the whole scene for the

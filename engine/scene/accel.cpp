@@ -4,7 +4,9 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -18,9 +20,14 @@ namespace {
 // does not depend on the lifetime of the caller's shape vector.
 struct ShapeRecord {
   ShapeType type = ShapeType::kMesh;
+  int interior_medium = -1;
   Vec3 center;
   double radius = 0;
   std::vector<Vec3> normals;  // meshes: unit geometric normal per triangle, in double
+  // Meshes: the double vertices and triangles, for ClosestBoundary (Embree
+  // only holds float copies).
+  std::vector<Vec3> positions;
+  std::vector<std::array<uint32_t, 3>> triangles;
 };
 
 // Extends Embree's context with the double-precision ray so that sphere
@@ -135,6 +142,107 @@ void SphereOccluded(const RTCOccludedFunctionNArguments* args) {
   }
 }
 
+// Smallest float not below v.
+float FloatAtLeast(double v) {
+  float f = static_cast<float>(v);
+  if (static_cast<double>(f) < v) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+  return f;
+}
+
+// Closest point to x on the triangle abc by its Voronoi regions (vertex,
+// edge, face), from the signs of the projections of x onto the edges and of
+// the barycentric areas. *face is set when the point is inside the face, so
+// that x - point is along the triangle's normal. Degenerate (collinear)
+// triangles end in an edge or vertex region.
+Vec3 ClosestPointOnTriangle(const Vec3& x, const Vec3& a, const Vec3& b, const Vec3& c, bool* face) {
+  *face = false;
+  const Vec3 ab = b - a;
+  const Vec3 ac = c - a;
+  const Vec3 ax = x - a;
+  const double a_ab = Dot(ab, ax);
+  const double a_ac = Dot(ac, ax);
+  if (a_ab <= 0 && a_ac <= 0) return a;
+
+  const Vec3 bx = x - b;
+  const double b_ab = Dot(ab, bx);
+  const double b_ac = Dot(ac, bx);
+  if (b_ab >= 0 && b_ac <= b_ab) return b;
+
+  // Unnormalized barycentric weight of c; <= 0 puts x beyond edge ab.
+  const double wc = a_ab * b_ac - b_ab * a_ac;
+  if (wc <= 0 && a_ab >= 0 && b_ab <= 0) return a + (a_ab / (a_ab - b_ab)) * ab;
+
+  const Vec3 cx = x - c;
+  const double c_ab = Dot(ab, cx);
+  const double c_ac = Dot(ac, cx);
+  if (c_ac >= 0 && c_ab <= c_ac) return c;
+
+  const double wb = c_ab * a_ac - a_ab * c_ac;  // weight of b; <= 0: beyond edge ac
+  if (wb <= 0 && a_ac >= 0 && c_ac <= 0) return a + (a_ac / (a_ac - c_ac)) * ac;
+
+  const double wa = b_ab * c_ac - c_ab * b_ac;  // weight of a; <= 0: beyond edge bc
+  const double along_b = b_ac - b_ab;           // projection of x - b on bc, from b
+  const double along_c = c_ab - c_ac;           // projection of x - c on cb, from c
+  if (wa <= 0 && along_b >= 0 && along_c >= 0) return b + (along_b / (along_b + along_c)) * (c - b);
+
+  const double sum = wa + wb + wc;
+  if (!(sum > 0)) {  // collinear corner cases the tests above let through: nearest of the edges
+    const auto on_segment = [&x](const Vec3& p, const Vec3& q) {
+      const Vec3 pq = q - p;
+      const double len2 = LengthSquared(pq);
+      return len2 > 0 ? p + Clamp(Dot(x - p, pq) / len2, 0.0, 1.0) * pq : p;
+    };
+    const Vec3 candidates[3] = {on_segment(a, b), on_segment(b, c), on_segment(c, a)};
+    Vec3 best = candidates[0];
+    for (const Vec3& p : candidates) {
+      if (LengthSquared(p - x) < LengthSquared(best - x)) best = p;
+    }
+    return best;
+  }
+  *face = true;
+  return a + (wb / sum) * ab + (wc / sum) * ac;
+}
+
+// What the point-query callback reads and the best triangle found so far.
+struct BoundaryQuery {
+  const ShapeRecord* shapes;
+  Vec3 x;      // the exact query point
+  int medium;  // < 0: every mesh
+  // Added to a distance before it becomes Embree's float query radius: the
+  // float rounding of x and of the vertices the BVH bounds are built from.
+  double slack;
+  double best_d2;  // squared distance to beat (the nearest sphere's, or inf)
+  Vec3 best_p;
+  unsigned best_geom = RTC_INVALID_GEOMETRY_ID;
+  unsigned best_prim = 0;
+  bool best_face = false;
+};
+
+// Embree culls BVH nodes farther than the float radius from the float query
+// point; padded so that no node holding a triangle nearer than d is culled.
+float QueryRadius(double d, double slack) { return FloatAtLeast(d * (1 + 1e-5) + slack); }
+
+bool BoundaryQueryTriangle(RTCPointQueryFunctionArguments* args) {
+  auto* q = static_cast<BoundaryQuery*>(args->userPtr);
+  const ShapeRecord& s = q->shapes[args->geomID];
+  if (s.type != ShapeType::kMesh) return false;  // spheres are measured analytically
+  if (q->medium >= 0 && s.interior_medium != q->medium) return false;
+  const std::array<uint32_t, 3>& t = s.triangles[args->primID];
+  bool face;
+  const Vec3 p = ClosestPointOnTriangle(q->x, s.positions[t[0]], s.positions[t[1]], s.positions[t[2]], &face);
+  const double d2 = LengthSquared(p - q->x);
+  if (!(d2 < q->best_d2)) return false;
+  q->best_d2 = d2;
+  q->best_p = p;
+  q->best_geom = args->geomID;
+  q->best_prim = args->primID;
+  q->best_face = face;
+  const float radius = QueryRadius(std::sqrt(d2), q->slack);
+  if (!(radius < args->query->radius)) return false;
+  args->query->radius = radius;
+  return true;
+}
+
 void ErrorCallback(void* /*user*/, RTCError code, const char* message) {
   spdlog::error("embree error {}: {}", static_cast<int>(code), message ? message : "");
 }
@@ -145,6 +253,15 @@ struct Accel::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   std::vector<ShapeRecord> shapes;  // never resized after construction: user pointers point into it
+  std::vector<unsigned> spheres;    // the spheres in the scene (radius > 0), for ClosestBoundary
+  bool any_mesh = false;            // a non-empty mesh is in the scene
+  std::vector<uint8_t> mesh_media;  // mesh_media[m] != 0: a mesh in the scene has interior_medium m
+  double extent = 0;                // largest |coordinate| of the geometry
+
+  bool HasMesh(int medium) const {
+    if (medium < 0) return any_mesh;
+    return static_cast<size_t>(medium) < mesh_media.size() && mesh_media[medium] != 0;
+  }
 
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
@@ -167,6 +284,17 @@ struct Accel::Impl {
       v[3 * i + 2] = static_cast<float>(shape.positions[i].z);
     }
     ShapeRecord& rec = shapes[id];
+    rec.positions = shape.positions;
+    rec.triangles = shape.triangles;
+    for (const Vec3& p : shape.positions) {
+      extent = std::max({extent, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+    }
+    any_mesh = true;
+    if (shape.interior_medium >= 0) {
+      const auto m = static_cast<size_t>(shape.interior_medium);
+      if (mesh_media.size() <= m) mesh_media.resize(m + 1, 0);
+      mesh_media[m] = 1;
+    }
     rec.normals.resize(shape.triangles.size());
     for (size_t i = 0; i < shape.triangles.size(); ++i) {
       for (int k = 0; k < 3; ++k) {
@@ -186,6 +314,10 @@ struct Accel::Impl {
   }
 
   void AddSphere(unsigned id) {
+    const ShapeRecord& s = shapes[id];
+    extent = std::max(
+        extent, std::max({std::abs(s.center.x), std::abs(s.center.y), std::abs(s.center.z)}) + s.radius);
+    spheres.push_back(id);
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
     rtcSetGeometryUserPrimitiveCount(geom, 1);
     rtcSetGeometryUserData(geom, &shapes[id]);
@@ -219,6 +351,7 @@ Accel::Accel(const std::vector<Shape>& shapes) : impl_(std::make_unique<Impl>())
     const Shape& s = shapes[i];
     ShapeRecord& rec = m.shapes[i];
     rec.type = s.type;
+    rec.interior_medium = s.interior_medium;
     const auto id = static_cast<unsigned>(i);
     // Empty shapes are left out; geomIDs are explicit, so the others keep
     // their index.
@@ -309,6 +442,78 @@ bool Accel::Occluded(const Ray& ray) const {
 
   rtcOccluded1(impl_->scene, &c.ctx, &r);
   return r.tfar < 0;
+}
+
+bool Accel::ClosestBoundary(const Vec3& x, int medium, BoundaryPoint* out) const {
+  if (!IsFinite(x)) return false;
+  const Impl& m = *impl_;
+
+  // Spheres: |x - c| against the radius, in a plain loop (scenes hold few).
+  int sphere = -1;
+  double sphere_d = kInf;
+  for (const unsigned id : m.spheres) {
+    const ShapeRecord& s = m.shapes[id];
+    if (medium >= 0 && s.interior_medium != medium) continue;
+    const double d = std::abs(s.radius - Length(x - s.center));
+    if (d < sphere_d) {
+      sphere_d = d;
+      sphere = static_cast<int>(id);
+    }
+  }
+
+  // Triangles: Embree's point query visits the leaves within the radius,
+  // which starts at the nearest sphere and shrinks with each closer triangle.
+  BoundaryQuery q;
+  q.shapes = m.shapes.data();
+  q.x = x;
+  q.medium = medium;
+  q.best_d2 = sphere >= 0 ? sphere_d * sphere_d : kInf;
+  if (m.HasMesh(medium)) {
+    RTCPointQuery pq;
+    pq.x = static_cast<float>(x.x);
+    pq.y = static_cast<float>(x.y);
+    pq.z = static_cast<float>(x.z);
+    pq.time = 0.0f;
+    // Float vertices are within 2^-24 of the extent per coordinate of the
+    // double ones; 1e-6 of it leaves a margin of about ten.
+    q.slack = Length(x - Vec3(pq.x, pq.y, pq.z)) + 1e-6 * m.extent;
+    pq.radius = sphere >= 0 ? QueryRadius(sphere_d, q.slack) : std::numeric_limits<float>::infinity();
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    rtcPointQuery(m.scene, &pq, &ctx, BoundaryQueryTriangle, &q);
+  }
+
+  // On the surface within rounding: n is the surface normal, not p - x.
+  const double on_surface = 1e-12 * m.extent;
+  if (q.best_geom != RTC_INVALID_GEOMETRY_ID) {
+    const ShapeRecord& s = m.shapes[q.best_geom];
+    const Vec3& normal = s.normals[q.best_prim];
+    out->p = q.best_p;
+    out->distance = std::sqrt(q.best_d2);
+    if (out->distance <= on_surface) {
+      out->n = normal;
+    } else if (q.best_face) {
+      // p - x is along the normal: its sign, without the rounding of p - x.
+      out->n = Dot(x - q.best_p, normal) > 0 ? -normal : normal;
+    } else {
+      out->n = (q.best_p - x) / out->distance;
+    }
+    out->shape = static_cast<int>(q.best_geom);
+    return true;
+  }
+  if (sphere >= 0) {
+    const ShapeRecord& s = m.shapes[sphere];
+    const Vec3 f = x - s.center;
+    const double dc = Length(f);
+    // Below 1e-150 the squares in Length underflow; the centre picks +z.
+    const Vec3 u = dc > 1e-150 ? f / dc : Vec3(0, 0, 1);
+    out->p = s.center + s.radius * u;
+    out->distance = sphere_d;
+    out->n = dc <= s.radius || sphere_d <= on_surface ? u : -u;
+    out->shape = sphere;
+    return true;
+  }
+  return false;
 }
 
 }  // namespace haze

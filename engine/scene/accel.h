@@ -1,4 +1,5 @@
-// Ray intersection: the only part of haze that talks to Embree.
+// Ray intersection and nearest-boundary queries: the only part of haze that
+// talks to Embree.
 // Triangles use Embree's native geometry; spheres are exact user geometry
 // intersected in double precision (no tessellation, correct from inside).
 #pragma once
@@ -11,6 +12,19 @@
 
 namespace haze {
 
+/// The point of a shape's surface nearest to a query point x.
+struct BoundaryPoint {
+  Vec3 p;  // on the surface
+  // n: unit vector from x toward p (for x inside a closed shape: the outward
+  // normal direction); the surface normal when x lies on the surface, i.e.
+  // distance <= 1e-12 of the scene's extent (a sphere's outward radial
+  // direction, a triangle's geometric normal: outward for closed meshes).
+  // For x at a sphere's centre, p is the sphere's top (+z) and n = +z.
+  Vec3 n;
+  double distance = 0;  // |x - p|
+  int shape = -1;       // index into the shapes the Accel was built from
+};
+
 class Accel {
  public:
   explicit Accel(const std::vector<Shape>& shapes);
@@ -22,6 +36,13 @@ class Accel {
   bool Intersect(const Ray& ray, SurfaceHit* hit) const;
   /// Any hit with t in (0, ray.tmax).
   bool Occluded(const Ray& ray) const;
+
+  /// Nearest surface point to x over the shapes whose interior_medium ==
+  /// medium, or over every shape when medium < 0. False when no such shape
+  /// exists (or x is not finite). Exact in double precision: spheres
+  /// analytically, triangles with Embree's point query for culling and the
+  /// distance computed from the double vertices. Thread-safe, allocation-free.
+  bool ClosestBoundary(const Vec3& x, int medium, BoundaryPoint* out) const;
 
  private:
   struct Impl;

@@ -60,8 +60,10 @@
 // its start: the table has the attenuation built in), which adds orders >= m
 // on camera-prefix segments in the same medium (vrl_ms_gather.h) to "color"
 // and "ms". Order 1 and the surface branch are vrl's. The tables assume an
-// unbounded medium: near boundaries, and for VRLs in other media (left out),
-// the ms layer is biased (PHYSICS.md, "Where tables are wrong").
+// unbounded medium; ms_boundary (integrators/common/ms_boundary.h) corrects
+// each lookup for the nearest boundary (default halfspace). VRLs in other
+// media are left out of the table part (PHYSICS.md, "Where tables are
+// wrong").
 #include "integrators/vrl/vrl.h"
 
 #include <array>
@@ -152,7 +154,8 @@ VrlIntegrator::VrlIntegrator(const Scene& scene, const RenderSettings& settings,
     throw std::invalid_argument("vrl_ms: the order range must contain all orders >= ms_order (" +
                                 std::to_string(ms_order_) + ") or none of them");
   ms_on_ = covers;
-  ms_tables_ = CollectSegmentTables(scene, *settings.tables, ms_order_);
+  ms_tables_ =
+      CollectSegmentTables(scene, *settings.tables, ms_order_, ParseMsBoundary(params.Choice("ms_boundary")));
 }
 
 std::unique_ptr<PassState> VrlIntegrator::CreatePassState() const {
@@ -199,6 +202,8 @@ void VrlIntegrator::TraceLightPath(int64_t pass, uint64_t path, std::vector<Vrl>
   Ray ray{origin, em.d, kInf};
   int order = 0, depth = 0;
   uint32_t segment = 0;
+  Vec3 entry_n;  // of the surface the current ray leaves (Vrl::entry_n)
+  int entry_shape = -1;
 
   // A VRL with k events gives order k + 2.
   while (!OrderBeyondRange(order + 2) && NeedsSegments(order)) {
@@ -211,7 +216,8 @@ void VrlIntegrator::TraceLightPath(int64_t pass, uint64_t path, std::vector<Vrl>
       const FreeFlight flight = SampleFreeFlight(medium, chord, rng);
       // A zero-extinction channel can send the flight to infinity: no VRL then.
       if (!medium.sigma_s.IsBlack() && std::isfinite(flight.t) && flight.t > 0)
-        out.push_back({ray.o, ray.d, flight.t, beta, medium_index, order, chord, (path << 32) | segment++});
+        out.push_back({ray.o, ray.d, flight.t, beta, medium_index, order, chord, (path << 32) | segment++,
+                       entry_n, entry_shape});
       beta *= flight.weight;
       if (beta.IsBlack()) break;
       if (flight.scattered) {
@@ -220,6 +226,7 @@ void VrlIntegrator::TraceLightPath(int64_t pass, uint64_t path, std::vector<Vrl>
         if (max_depth_ >= 0 && depth > max_depth_) break;
         const Vec3 p = ray.At(flight.t);
         ray = Ray{p, SampleHenyeyGreenstein(ray.d, medium.g, {rng.Uniform(), rng.Uniform()}), kInf};
+        entry_shape = -1;
         if (depth >= rr_depth_ && !SurviveRussianRoulette(beta.MaxComponent() / beta_start, rng, beta)) break;
         continue;
       }
@@ -230,6 +237,8 @@ void VrlIntegrator::TraceLightPath(int64_t pass, uint64_t path, std::vector<Vrl>
     if (material.type == MaterialType::kNull) {
       stack.Cross(scene_, hit.shape, hit.n, ray.d);
       ray = Ray{hit.p + ray.d * SurfaceEpsilon(hit.p), ray.d, kInf};
+      entry_n = Dot(hit.n, ray.d) < 0 ? hit.n : -hit.n;
+      entry_shape = hit.shape;
       continue;
     }
     ++depth;
@@ -242,6 +251,8 @@ void VrlIntegrator::TraceLightPath(int64_t pass, uint64_t path, std::vector<Vrl>
     if (beta.IsBlack()) break;
     if (bs->transmitted) stack.Cross(scene_, hit.shape, hit.n, bs->wi);
     ray = Ray{OffsetRayOrigin(hit.p, hit.n, bs->wi), bs->wi, kInf};
+    entry_n = Dot(hit.n, ray.d) < 0 ? hit.n : -hit.n;
+    entry_shape = hit.shape;
     if (depth >= rr_depth_ && !SurviveRussianRoulette(beta.MaxComponent() / beta_start, rng, beta)) break;
   }
 }
@@ -377,16 +388,26 @@ void VrlIntegrator::GatherSegment(const Walk& w, double tmax, int pixel, Rng& rn
   const MsSegmentTables* ms =
       ms_on_ && ms_tables_[size_t(medium_index)].any() ? &ms_tables_[size_t(medium_index)] : nullptr;
   RGB ms_sum;
+  SegmentBoundaries boundaries;  // prepared at the first table sample that needs it (meshes only)
+  bool boundaries_ready = false;
   const int buckets = settings_.layout.order_buckets();
   const int local = std::min(buckets, kMaxLocalOrders - 1);
   RGB sums[kMaxLocalOrders];
   int lo = kMaxLocalOrders, hi = -1;
   for (const Vrl& vrl : vrls) {
     if (ms && vrl.prior_events == 0 && vrl.medium == medium_index) {
+      if (!boundaries_ready && vrl.entry_shape < 0) {  // sources on a surface use their own plane
+        PrepareSegmentBoundaries(ms->boundary, o, d, tmax, &boundaries);
+        boundaries_ready = true;
+      }
       for (int i = 0; i < ms_samples_; ++i) {
         const auto u = KeyedUniforms(key, vrl.id, 1, uint32_t(i));
         const double u_pick = (i + u[0]) / ms_samples_;  // stratified over the strategies
-        ms_sum += EstimateMsSegment(*ms, vrl.o, vrl.d, vrl.chord, vrl.power, o, d, tmax, u_pick, u[1]);
+        const double u_far =
+            ms->boundary.mode == MsBoundary::kNone ? 0.0 : KeyedUniforms(key, vrl.id, 2, uint32_t(i))[0];
+        const SourcePlane plane{vrl.o, vrl.entry_n, vrl.entry_shape};
+        ms_sum += EstimateMsSegment(*ms, vrl.o, vrl.d, vrl.chord, vrl.power, o, d, tmax, u_pick, u[1], u_far,
+                                    &boundaries, vrl.entry_shape >= 0 ? &plane : nullptr);
       }
     }
     const int order = vrl.prior_events + 2;

@@ -26,6 +26,12 @@ struct Vrl {
   int prior_events = 0;  // k: volume events on the light path before o
   double chord = kInf;   // distance from o to the next surface along d (the table source's extent)
   uint64_t id = 0;       // light path index << 32 | segment index: keys its gather uniforms
+  // A VRL starting at a surface (light entering or reflected there): that
+  // shape and its normal at o, pointing out of the VRL's medium (the table
+  // part's boundary plane); shape -1 for VRLs starting at a volume event or
+  // a light.
+  Vec3 entry_n;
+  int entry_shape = -1;
 };
 
 /// The VRLs of one pass, ordered by light-path index (chunks are filled in

@@ -9,7 +9,8 @@
 
 namespace haze {
 
-std::vector<MsSegmentTables> CollectSegmentTables(const Scene& scene, const TableSet& tables, int m) {
+std::vector<MsSegmentTables> CollectSegmentTables(const Scene& scene, const TableSet& tables, int m,
+                                                  MsBoundary boundary) {
   std::vector<MsSegmentTables> out(scene.media.size());
   for (size_t i = 0; i < scene.media.size(); ++i) {
     const Medium& medium = scene.media[i];
@@ -27,11 +28,16 @@ std::vector<MsSegmentTables> CollectSegmentTables(const Scene& scene, const Tabl
       t.table[size_t(c)] = table;
     }
     t.shared = t.table[0] == t.table[1] && t.table[0] == t.table[2] && medium.sigma_t.IsGray();
+    if (t.any())
+      t.boundary = MakeBoundaryContext(scene, int(i),
+                                       int(i) == scene.camera_medium ? MsBoundary::kNone : boundary, &tables);
   }
   return out;
 }
 
 namespace {
+const BoundaryModel kUnbounded{};  // read only with MsBoundary::kNone: never used
+
 // Parameter on the line p + v w of its closest approach to the line o + t d;
 // NaN for (nearly) parallel lines.
 double ClosestOnSegmentLine(const Vec3& p, const Vec3& w, const Vec3& o, const Vec3& d) {
@@ -44,8 +50,8 @@ double ClosestOnSegmentLine(const Vec3& p, const Vec3& w, const Vec3& o, const V
 }  // namespace
 
 RGB EstimateMsSegment(const MsSegmentTables& tables, const Vec3& p, const Vec3& w, double chord,
-                      const RGB& power, const Vec3& o, const Vec3& d, double tmax, double u_pick,
-                      double u_t) {
+                      const RGB& power, const Vec3& o, const Vec3& d, double tmax, double u_pick, double u_t,
+                      double u_far, const SegmentBoundaries* boundaries, const SourcePlane* plane) {
   // The integrand is Tr(t) (steep over a mean free path from the ray's
   // start) times S, which falls off away from the source, most steeply
   // near the segment's start (S ~ exp(-sigma_t v) along it) and, for m >= 3,
@@ -70,15 +76,24 @@ RGB EstimateMsSegment(const MsSegmentTables& tables, const Vec3& p, const Vec3& 
       ((use[0] ? ex.Pdf(t) : 0.0) + (use[1] ? eq_start.Pdf(t) : 0.0) + (use[2] ? eq_near.Pdf(t) : 0.0)) / n;
   if (!(pdf > 0)) return RGB(0);
   const Vec3 x = o + d * t;
+  const MsBoundaryContext& bc = tables.boundary;
+  BoundaryPoint b;
+  const MsBoundary mode = bc.mode != MsBoundary::kNone && BoundaryFor(bc, plane, boundaries, x, t, &b)
+                              ? bc.mode
+                              : MsBoundary::kNone;
+  const BoundaryModel& model = mode == MsBoundary::kNone ? kUnbounded : bc.shapes[size_t(b.shape)];
   RGB s;
   if (tables.shared) {
     const double sigma = tables.sigma_t[0];
-    s = RGB(tables.table[0]->LookupSegment(p, w, chord, sigma, x, -d) * std::exp(-sigma * t));
+    s = RGB(BoundedSegmentLookup(*tables.table[0], sigma, p, w, chord, x, -d, mode, b, model, 0, u_far) *
+            std::exp(-sigma * t));
   } else {
     for (int c = 0; c < 3; ++c) {
       const MsTable* table = tables.table[size_t(c)];
       const double sigma = tables.sigma_t[c];
-      s[c] = table ? table->LookupSegment(p, w, chord, sigma, x, -d) * std::exp(-sigma * t) : 0.0;
+      s[c] = table ? BoundedSegmentLookup(*table, sigma, p, w, chord, x, -d, mode, b, model, c, u_far) *
+                         std::exp(-sigma * t)
+                   : 0.0;
     }
   }
   return s * power / pdf;

@@ -10,37 +10,15 @@
 
 #include "engine/scene/accel.h"
 #include "engine/scene/shapes.h"
+#include "tests/common/test_shapes.h"
 
 namespace haze {
 namespace {
 
+using test::MakeUvSphereMesh;
+
 constexpr int kImageSize = 256;  // 1 << 16 camera rays
 constexpr int kRayCount = kImageSize * kImageSize;
-
-// Latitude-longitude sphere mesh: the "loaded model" stand-in with enough
-// triangles for the BVH to matter.
-Shape MakeUvSphereMesh(const Vec3& center, double radius, int rings, int segments) {
-  Shape s;
-  for (int i = 0; i <= rings; ++i) {
-    const double theta = kPi * i / rings;
-    for (int j = 0; j < segments; ++j) {
-      const double phi = 2 * kPi * j / segments;
-      s.positions.push_back(center + radius * Vec3(std::sin(theta) * std::cos(phi), std::cos(theta),
-                                                   std::sin(theta) * std::sin(phi)));
-    }
-  }
-  for (int i = 0; i < rings; ++i) {
-    for (int j = 0; j < segments; ++j) {
-      const auto a = static_cast<uint32_t>(i * segments + j);
-      const auto b = static_cast<uint32_t>(i * segments + (j + 1) % segments);
-      const auto c = static_cast<uint32_t>((i + 1) * segments + j);
-      const auto d = static_cast<uint32_t>((i + 1) * segments + (j + 1) % segments);
-      if (i > 0) s.triangles.push_back({a, b, c});  // skip slivers at the poles
-      if (i < rings - 1) s.triangles.push_back({b, d, c});
-    }
-  }
-  return s;
-}
 
 // Room [0,2]^3 open at z = 0, walls facing inward, a ceiling light, a tall
 // box, an analytic sphere and a tessellated sphere.

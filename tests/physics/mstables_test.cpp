@@ -335,5 +335,49 @@ TEST(MsTables, CompressionStaysWithinItsStatedError) {
   EXPECT_THROW(DecodeTable(def, std::vector<uint8_t>(10, 0)), std::runtime_error);
 }
 
+TEST(MsTables, AzimuthApproximationIsWithinItsBound) {
+  double worst = 0;
+  for (int i = 0; i <= 2000; ++i)
+    for (int j = 0; j <= 2000; ++j) {
+      const double y = 3.0 * i / 2000, x = -3.0 + 6.0 * j / 2000;
+      worst = std::max(worst, std::abs(AtanNonNegative(y, x) - std::atan2(y, x)));
+    }
+  EXPECT_LT(worst, 2e-5);
+  EXPECT_EQ(AtanNonNegative(0, 0), 0);
+}
+
+// Along the source axis every azimuth is the same direction: the lookup
+// must not depend on phi there (it did: the outermost cos bins were read at
+// the asked phi, 55-70 % off along the axis at g = 0.7), and it stays
+// continuous into the polar caps.
+TEST(MsTables, LookupIsAzimuthIndependentAtThePoles) {
+  TableDefinition def;
+  def.source = SourceType::kSegment;
+  def.albedo = 0.7;
+  def.g = 0.7;
+  def.grid.n_rho = 12;
+  def.grid.n_z = 24;
+  def.grid.n_cos = 8;
+  def.grid.n_phi = 6;
+  def.grid.extent = 6;
+  def.photons = 1 << 15;
+  const MsTable table = BuildTable(def);
+  for (double rho : {0.3, 1.0, 2.5})
+    for (double z : {-1.0, 0.4, 2.0})
+      for (double pole : {-1.0, 1.0}) {
+        const double at0 = table.Evaluate(rho, z, pole, 0.0);
+        ASSERT_GT(at0, 0);
+        for (double phi : {0.7, 1.9, kPi}) EXPECT_NEAR(table.Evaluate(rho, z, pole, phi), at0, 1e-6 * at0);
+        // Inside the cap, halfway to the outermost centre, phi matters less
+        // than at that centre.
+        const double centre = pole * (1 - 1.0 / def.grid.n_cos), half = pole * (1 - 0.5 / def.grid.n_cos);
+        const double spread_centre =
+            std::abs(table.Evaluate(rho, z, centre, 0) - table.Evaluate(rho, z, centre, kPi));
+        const double spread_half =
+            std::abs(table.Evaluate(rho, z, half, 0) - table.Evaluate(rho, z, half, kPi));
+        EXPECT_LE(spread_half, 0.5 * spread_centre + 1e-12 * at0);
+      }
+}
+
 }  // namespace
 }  // namespace haze::test

@@ -15,6 +15,7 @@
 #include "engine/graph/pipeline.h"
 #include "engine/scene/scene.h"
 #include "integrators/registry.h"
+#include "mstables/table_set.h"
 
 namespace haze::test {
 
@@ -47,6 +48,54 @@ inline Rendered Render(const std::string& scene_json, const std::string& integra
   if (threads > 0)
     limit =
         std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
+  RunPipeline(*integ, options, r.film);
+  return r;
+}
+
+/// The small table grid of the physics tests (16 x 32 x 8 x 6).
+inline TableGrid SmallGrid() {
+  TableGrid g;
+  g.n_rho = 16;
+  g.n_z = 32;
+  g.n_cos = 8;
+  g.n_phi = 6;
+  return g;
+}
+
+struct MsRendered {
+  std::unique_ptr<Scene> scene;
+  std::unique_ptr<TableSet> tables;
+  Film film;
+};
+
+/// Render's twin for entries that use tables: the tables stage as in
+/// jobs/render_job.cpp (TableOptionsFor), with `grid` (default SmallGrid())
+/// and table_photons 2^16 unless given, cached in `cache_dir`.
+inline MsRendered RenderMs(const std::string& scene_json, const std::string& integrator, int64_t passes,
+                           std::map<std::string, std::string> params, uint64_t seed, int order_layers,
+                           const std::string& cache_dir, const TableGrid& grid = SmallGrid()) {
+  MsRendered r;
+  r.scene = SceneFromJson(scene_json);
+  const IntegratorEntry& entry = FindIntegrator(integrator);
+  if (entry.uses_ms_tables && !params.count("table_photons")) params["table_photons"] = "65536";
+  const IntegratorParams p = ResolveParams(entry, params);
+  RenderSettings settings;
+  settings.seed = seed;
+  settings.layout =
+      FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers, entry.uses_ms_tables);
+  settings.min_order = p.Int("min_order");
+  settings.max_order = p.Int("max_order");
+  if (entry.uses_ms_tables) {
+    TableOptions options = TableOptionsFor(p);
+    options.grid = grid;
+    TableCache cache(cache_dir);
+    r.tables = std::make_unique<TableSet>(*r.scene, options, cache);
+    settings.tables = r.tables.get();
+  }
+  auto integ = entry.factory(*r.scene, settings, p);
+  r.film = Film(settings.layout);
+  PipelineOptions options;
+  options.budget.passes = passes;
   RunPipeline(*integ, options, r.film);
   return r;
 }

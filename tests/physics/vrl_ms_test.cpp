@@ -5,8 +5,8 @@
 //     (camera and a small lamp inside), for m = 3, 4, 5;
 // (c) the table part's 1D estimator is unbiased with respect to the table,
 //     follows the sigma_t scaling law and is linear in the source power.
-// Tables are small (grid 16 x 32 x 8 x 6, 2^16 photons) and cached in a
-// temporary directory.
+// Tables are small (grid 16 x 32 x 8 x 6, 2^16 photons, render_helpers.h)
+// and cached in a temporary directory.
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -31,55 +31,6 @@ namespace {
 // 0.984 (+- 0.004) for m = 3, 4, 5 (grid interpolation and photon noise of
 // 2^16-photon 16 x 32 x 8 x 6 tables; the lamp's shadow is below that).
 constexpr double kTableBias = 0.03;
-
-TableGrid SmallGrid() {
-  TableGrid g;
-  g.n_rho = 16;
-  g.n_z = 32;
-  g.n_cos = 8;
-  g.n_phi = 6;
-  return g;
-}
-
-struct MsRendered {
-  std::unique_ptr<Scene> scene;
-  std::unique_ptr<TableSet> tables;
-  Film film;
-};
-
-// Render's twin for entries that use tables: the tables stage as in
-// jobs/render_job.cpp, with a small grid and a cache in `cache_dir`.
-MsRendered RenderMs(const std::string& scene_json, const std::string& integrator, int64_t passes,
-                    std::map<std::string, std::string> params, uint64_t seed, int order_layers,
-                    const std::string& cache_dir) {
-  MsRendered r;
-  r.scene = SceneFromJson(scene_json);
-  const IntegratorEntry& entry = FindIntegrator(integrator);
-  if (entry.uses_ms_tables && !params.count("table_photons")) params["table_photons"] = "65536";
-  const IntegratorParams p = ResolveParams(entry, params);
-  RenderSettings settings;
-  settings.seed = seed;
-  settings.layout =
-      FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers, entry.uses_ms_tables);
-  settings.min_order = p.Int("min_order");
-  settings.max_order = p.Int("max_order");
-  if (entry.uses_ms_tables) {
-    TableOptions options;
-    options.min_order = p.Int("ms_order");
-    options.photons = p.Int("table_photons");
-    options.tolerance = p.Real("table_tolerance");
-    options.grid = SmallGrid();
-    TableCache cache(cache_dir);
-    r.tables = std::make_unique<TableSet>(*r.scene, options, cache);
-    settings.tables = r.tables.get();
-  }
-  auto integ = entry.factory(*r.scene, settings, p);
-  r.film = Film(settings.layout);
-  PipelineOptions options;
-  options.budget.passes = passes;
-  RunPipeline(*integ, options, r.film);
-  return r;
-}
 
 // The index-matched translucent sphere of configs/scenes at 16 x 16 with a
 // chromatic, lower-albedo medium (per-channel tables; every order converges).

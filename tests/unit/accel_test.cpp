@@ -6,32 +6,14 @@
 #include <cmath>
 #include <random>
 #include <vector>
+#include "tests/common/expect_vec.h"
+#include "tests/common/test_shapes.h"
 
 namespace haze {
 namespace {
 
-void ExpectVecNear(const Vec3& a, const Vec3& b, double tol) {
-  EXPECT_NEAR(a.x, b.x, tol);
-  EXPECT_NEAR(a.y, b.y, tol);
-  EXPECT_NEAR(a.z, b.z, tol);
-}
-
-Shape MakeSphere(const Vec3& center, double radius) {
-  Shape s;
-  s.type = ShapeType::kSphere;
-  s.closed = true;
-  s.center = center;
-  s.radius = radius;
-  return s;
-}
-
-Vec3 RandomUnit(std::mt19937_64& rng) {
-  std::normal_distribution<double> g;
-  for (;;) {
-    const Vec3 v(g(rng), g(rng), g(rng));
-    if (LengthSquared(v) > 1e-6) return Normalize(v);
-  }
-}
+using test::ExpectVecNear;
+using test::RandomUnit;
 
 // Random unit direction with dot(d, n) of the requested sign and at least
 // min_cos in magnitude (grazing rays make the expected t ill-conditioned).
@@ -64,7 +46,7 @@ double SphereExit(const Vec3& c, double r, const Vec3& o, const Vec3& d) {
 
 TEST(AccelTest, SphereHitFromOutsideIsExactInDouble) {
   // 0.1 is not a float: a float ray would be off by ~1e-9 here.
-  const Accel accel({MakeSphere({0.1, 0.1, 5}, 1)});
+  const Accel accel({test::MakeSphereShape({0.1, 0.1, 5}, 1)});
   SurfaceHit hit;
   ASSERT_TRUE(accel.Intersect({{0.1, 0.1, 0.1}, {0, 0, 1}}, &hit));
   EXPECT_NEAR(hit.t, 3.9, 1e-12);
@@ -77,7 +59,7 @@ TEST(AccelTest, SphereHitFromOutsideIsExactInDouble) {
 TEST(AccelTest, SphereHitFromOutsideOblique) {
   const Vec3 c(1.3, -2.7, 3.1);
   const double r = 2.25;
-  const Accel accel({MakeSphere(c, r)});
+  const Accel accel({test::MakeSphereShape(c, r)});
   std::mt19937_64 rng(1);
   for (int i = 0; i < 200; ++i) {
     const Vec3 m = RandomUnit(rng);
@@ -96,7 +78,7 @@ TEST(AccelTest, SphereHitFromOutsideOblique) {
 TEST(AccelTest, SphereFromInsideReturnsExitWithOutwardNormal) {
   const Vec3 c(-4, 2, 1);
   const double r = 1.5;
-  const Accel accel({MakeSphere(c, r)});
+  const Accel accel({test::MakeSphereShape(c, r)});
   SurfaceHit hit;
   ASSERT_TRUE(accel.Intersect({c, {0, 1, 0}}, &hit));
   EXPECT_NEAR(hit.t, r, 1e-12);
@@ -118,7 +100,7 @@ TEST(AccelTest, SphereFromInsideReturnsExitWithOutwardNormal) {
 }
 
 TEST(AccelTest, SphereMisses) {
-  const Accel accel({MakeSphere({0, 0, 0}, 1)});
+  const Accel accel({test::MakeSphereShape({0, 0, 0}, 1)});
   SurfaceHit hit;
   EXPECT_FALSE(accel.Intersect({{0, 0, -5}, {0, 0, -1}}, &hit));           // pointing away
   EXPECT_FALSE(accel.Intersect({{0, 1.0001, -5}, {0, 0, 1}}, &hit));       // passes beside
@@ -133,7 +115,7 @@ TEST(AccelTest, SphereRaysLeavingSurface) {
   for (const double scale : {1.0, 1000.0}) {
     const Vec3 c = Vec3(0.3, -0.2, 0.7) * scale;
     const double r = 0.8;
-    const Accel accel({MakeSphere(c, r)});
+    const Accel accel({test::MakeSphereShape(c, r)});
     std::mt19937_64 rng(3);
     for (int i = 0; i < 2000; ++i) {
       const Vec3 n = RandomUnit(rng);
@@ -213,7 +195,7 @@ TEST(AccelTest, BoxRaysLeavingSurface) {
 }
 
 TEST(AccelTest, TmaxIsRespected) {
-  const Accel accel({MakeSphere({0, 0, 10}, 1), MakeBox({-1, -1, -11}, {1, 1, -9})});
+  const Accel accel({test::MakeSphereShape({0, 0, 10}, 1), MakeBox({-1, -1, -11}, {1, 1, -9})});
   SurfaceHit hit;
   EXPECT_FALSE(accel.Intersect({{0, 0, 0}, {0, 0, 1}, 8.999}, &hit));
   EXPECT_FALSE(accel.Occluded({{0, 0, 0}, {0, 0, 1}, 8.999}));
@@ -235,7 +217,7 @@ TEST(AccelTest, TmaxIsRespected) {
 }
 
 TEST(AccelTest, Occluded) {
-  const Accel accel({MakeSphere({0, 0, 0}, 1), MakeRectangle({0, 0, 5}, {2, 0, 0}, {0, 2, 0})});
+  const Accel accel({test::MakeSphereShape({0, 0, 0}, 1), MakeRectangle({0, 0, 5}, {2, 0, 0}, {0, 2, 0})});
   EXPECT_TRUE(accel.Occluded({{0, 0, -5}, {0, 0, 1}}));
   EXPECT_TRUE(accel.Occluded({{0, 0, 0}, {0, 0, 1}, 0.5 + 0.999}));  // exit of the sphere from inside
   EXPECT_FALSE(accel.Occluded({{0, 0, 0}, {0, 0, 1}, 0.999}));
@@ -248,7 +230,7 @@ TEST(AccelTest, Occluded) {
 
 TEST(AccelTest, NearestHitAcrossShapesAndGeomIds) {
   Shape empty;  // no triangles: skipped, but later shapes keep their index
-  const Accel accel({empty, MakeSphere({0, 0, 0}, 1), MakeBox({-3, -3, -3}, {3, 3, 3}),
+  const Accel accel({empty, test::MakeSphereShape({0, 0, 0}, 1), MakeBox({-3, -3, -3}, {3, 3, 3}),
                      MakeRectangle({0, 0, 2}, {1, 0, 0}, {0, 1, 0})});
   SurfaceHit hit;
   ASSERT_TRUE(accel.Intersect({{0, 0, -10}, {0, 0, 1}}, &hit));
@@ -267,7 +249,8 @@ TEST(AccelTest, NearestHitAcrossShapesAndGeomIds) {
   EXPECT_EQ(hit.shape, 2);
   EXPECT_EQ(hit.n, Vec3(0, 0, 1));
   // A sphere hit closer than a triangle by less than a float ulp of t.
-  const Accel tight({MakeRectangle({0, 0, 3}, {4, 0, 0}, {0, 4, 0}), MakeSphere({0, 0, 5 - 1e-9}, 2)});
+  const Accel tight(
+      {MakeRectangle({0, 0, 3}, {4, 0, 0}, {0, 4, 0}), test::MakeSphereShape({0, 0, 5 - 1e-9}, 2)});
   ASSERT_TRUE(tight.Intersect({{0, 0, 0}, {0, 0, 1}}, &hit));
   EXPECT_EQ(hit.shape, 1);
   EXPECT_NEAR(hit.t, 3 - 1e-9, 1e-13);
@@ -282,7 +265,7 @@ TEST(AccelTest, EmptyScene) {
 
 TEST(AccelTest, ParallelQueriesMatchSerial) {
   std::vector<Shape> shapes;
-  for (int i = 0; i < 8; ++i) shapes.push_back(MakeSphere({i - 3.5, 0.3 * i, 0}, 0.4));
+  for (int i = 0; i < 8; ++i) shapes.push_back(test::MakeSphereShape({i - 3.5, 0.3 * i, 0}, 0.4));
   for (int i = 0; i < 8; ++i) {
     shapes.push_back(MakeBox({i - 3.9, 1.5, -0.4}, {i - 3.1, 2.3, 0.4}));
   }

@@ -13,15 +13,12 @@
 #include "engine/core/rng.h"
 #include "engine/core/sampling.h"
 #include "engine/scene/camera.h"
+#include "tests/common/expect_vec.h"
 
 namespace haze {
 namespace {
 
-void ExpectVecNear(const Vec3& a, const Vec3& b, double tol) {
-  EXPECT_NEAR(a.x, b.x, tol);
-  EXPECT_NEAR(a.y, b.y, tol);
-  EXPECT_NEAR(a.z, b.z, tol);
-}
+using test::ExpectVecNear;
 
 double AngleBetween(const Vec3& a, const Vec3& b) { return SafeAcos(Dot(Normalize(a), Normalize(b))); }
 

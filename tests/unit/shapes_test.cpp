@@ -6,17 +6,14 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include "tests/common/expect_vec.h"
 
 namespace haze {
 namespace {
 
-namespace fs = std::filesystem;
+using test::ExpectVecNear;
 
-void ExpectVecNear(const Vec3& a, const Vec3& b, double tol) {
-  EXPECT_NEAR(a.x, b.x, tol);
-  EXPECT_NEAR(a.y, b.y, tol);
-  EXPECT_NEAR(a.z, b.z, tol);
-}
+namespace fs = std::filesystem;
 
 // A scratch directory per test, removed afterwards.
 class ShapeFileTest : public ::testing::Test {

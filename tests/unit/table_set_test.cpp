@@ -45,7 +45,7 @@ TEST(TableSet, SharesTablesAndFollowsTheChords) {
   test::TempDir dir;
   const auto scene = TwoMediaScene("[0.1, 0.1, 0.1]");
   EXPECT_NEAR(MediumChord(*scene, 0), std::sqrt(3.0), 1e-9);  // the sphere's bounds: a unit cube
-  EXPECT_NEAR(MediumChord(*scene, 1), 3.0, 1e-9);  // the 1 x 2 x 2 box
+  EXPECT_NEAR(MediumChord(*scene, 1), 3.0, 1e-9);             // the 1 x 2 x 2 box
   TableCache cache(dir.str());
   const TableSet first(*scene, SmallTables(), cache);
   // milk: three channel albedos; smoke and smoke2 (equal media, equal

@@ -1,0 +1,117 @@
+#include "integrators/common/ms_boundary.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "mstables/table_set.h"
+
+namespace haze {
+
+namespace {
+constexpr double kFarRoulette = 8;
+}  // namespace
+
+MsBoundary ParseMsBoundary(const std::string& name) {
+  if (name == "none") return MsBoundary::kNone;
+  if (name == "image") return MsBoundary::kImage;
+  if (name == "halfspace") return MsBoundary::kHalfspace;
+  throw std::invalid_argument("ms_boundary: \"" + name + "\" is not one of none, image, halfspace");
+}
+
+MsBoundaryContext MakeBoundaryContext(const Scene& scene, int medium_index, MsBoundary mode,
+                                      const TableSet* tables) {
+  MsBoundaryContext ctx;
+  ctx.mode = mode;
+  ctx.accel = scene.accel.get();
+  ctx.medium = medium_index;
+  if (mode == MsBoundary::kNone) return ctx;
+  const Medium& medium = scene.media[size_t(medium_index)];
+  ctx.shapes.resize(scene.shapes.size());
+  for (size_t s = 0; s < scene.shapes.size(); ++s) {
+    const Shape& shape = scene.shapes[s];
+    if (shape.interior_medium != medium_index) continue;
+    const Material* material = shape.material >= 0 ? &scene.materials[size_t(shape.material)] : nullptr;
+    const bool dielectric = material && material->type == MaterialType::kDielectric && material->ior != 1;
+    double a = 1;
+    if (mode == MsBoundary::kImage && dielectric) {
+      const double f_dr = DiffuseFresnelReflectance(material->ior);
+      a = (1 + f_dr) / (1 - f_dr);
+    }
+    if (shape.type != ShapeType::kSphere) ctx.exact = false;
+    BoundaryModel& model = ctx.shapes[s];
+    model.holds = true;
+    for (int c = 0; c < 3; ++c) {
+      const double reduced = medium.sigma_t[c] - medium.sigma_s[c] * medium.g;  // sigma_t (1 - albedo g)
+      model.z_b[c] = reduced > 0 ? 2 * a / (3 * reduced) : 0.0;
+      if (mode == MsBoundary::kHalfspace && dielectric && medium.sigma_s[c] > 0) {
+        model.gain[size_t(c)] = tables ? tables->ForMedium(medium_index).Gain(material->ior, c) : nullptr;
+        if (!model.gain[size_t(c)])
+          throw std::invalid_argument("ms_boundary halfspace: no Fresnel gain for medium \"" + medium.name +
+                                      "\" at the boundary \"" + shape.name +
+                                      "\" (tables built without halfspace_gains)");
+      }
+    }
+  }
+  return ctx;
+}
+
+void PrepareSegmentBoundaries(const MsBoundaryContext& ctx, const Vec3& o, const Vec3& d, double tmax,
+                              SegmentBoundaries* out) {
+  out->n = 0;
+  if (ctx.mode == MsBoundary::kNone || ctx.exact || !std::isfinite(tmax) || !(tmax > 0)) return;
+  out->n = SegmentBoundaries::kPoints;
+  out->dt = tmax / out->n;
+  for (int i = 0; i < out->n; ++i)
+    out->found[i] = ctx.accel->ClosestBoundary(o + d * ((i + 0.5) * out->dt), ctx.medium, &out->at[i]);
+}
+
+bool BoundaryNear(const MsBoundaryContext& ctx, const SegmentBoundaries* segment, const Vec3& x, double t,
+                  BoundaryPoint* b) {
+  if (!segment || segment->n == 0) return ctx.accel->ClosestBoundary(x, ctx.medium, b);
+  const int i = std::clamp(int(t / segment->dt), 0, segment->n - 1);
+  if (!segment->found[i]) return false;
+  *b = segment->at[i];
+  b->distance = std::max(0.0, Dot(b->p - x, b->n));  // to the plane through p with normal n
+  b->p = x + b->n * b->distance;
+  return true;
+}
+
+bool BoundaryFor(const MsBoundaryContext& ctx, const SourcePlane* plane, const SegmentBoundaries* segment,
+                 const Vec3& x, double t, BoundaryPoint* b) {
+  if (plane && plane->shape >= 0 && size_t(plane->shape) < ctx.shapes.size() &&
+      ctx.shapes[size_t(plane->shape)].holds) {
+    b->n = plane->n;
+    b->shape = plane->shape;
+    b->distance = std::max(0.0, Dot(plane->p - x, plane->n));  // depth of x below the plane
+    b->p = x + plane->n * b->distance;
+    return true;
+  }
+  return BoundaryNear(ctx, segment, x, t, b);
+}
+
+double BoundedSegmentLookup(const MsTable& table, double sigma_t, const Vec3& p, const Vec3& w, double length,
+                            const Vec3& x, const Vec3& w_o, MsBoundary mode, const BoundaryPoint& b,
+                            const BoundaryModel& model, int c, double u_far) {
+  if (mode == MsBoundary::kNone) return table.LookupSegment(p, w, length, sigma_t, x, w_o);
+  // Mirror across the plane through b.p + z_b n with normal n (outward).
+  const Vec3& n = b.n;
+  const double h = Dot(p - b.p, n) - model.z_b[c];  // signed height of the source over that plane
+  const Vec3 p_image = p - n * (2 * h), w_image = w - n * (2 * Dot(w, n));
+  double s = table.Lookup(p, w, sigma_t, x, w_o) - table.Lookup(p_image, w_image, sigma_t, x, w_o);
+  // The far ends (MsTable::LookupSegment's linearity) weigh exp(-sigma_t
+  // length): taken with probability q = min(1, 8 exp(-sigma_t length)) and
+  // weighted 1 / q, unbiased, so that long chords do not pay two more
+  // lookups for a term of a few per mille.
+  const double far = std::exp(-sigma_t * length);
+  const double q = std::min(1.0, kFarRoulette * far);
+  if (far > 0 && u_far < q)
+    s -= far / q *
+         (table.Lookup(p + w * length, w, sigma_t, x, w_o) -
+          table.Lookup(p_image + w_image * length, w_image, sigma_t, x, w_o));
+  if (const HalfspaceGain* gain = model.gain[size_t(c)])
+    s *= gain->Evaluate(sigma_t * b.distance, -Dot(w_o, n));
+  return s;
+}
+
+}  // namespace haze
