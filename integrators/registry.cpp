@@ -27,8 +27,9 @@ std::vector<ParamSpec> TableParams() {
   };
 }
 
-TableOptions TableOptionsFor(const IntegratorParams& params) {
+TableOptions TableOptionsFor(const IntegratorEntry& entry, const IntegratorParams& params) {
   TableOptions options;
+  options.point_tables = entry.uses_point_tables;
   options.min_order = params.Int("ms_order");
   options.photons = params.Int("table_photons");
   options.tolerance = params.Real("table_tolerance");
@@ -110,6 +111,7 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       e.params = VrlIntegrator::MsParams();
       e.stages = {"tables", "light_pass", "gather"};
       e.uses_ms_tables = true;
+      e.uses_point_tables = false;  // k = 0 VRLs are segment sources
       e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
         if (!r.tables)
           throw std::invalid_argument("vrl_ms needs the multiple-scattering tables (tables stage)");

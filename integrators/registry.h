@@ -50,6 +50,7 @@ struct IntegratorEntry {
   std::vector<ParamSpec> params;    // includes the common min_order / max_order
   std::vector<std::string> stages;  // pipeline nodes it uses, e.g. {"gather"}
   bool uses_ms_tables = false;
+  bool uses_point_tables = true;  // with uses_ms_tables: false if only segment tables are read
   IntegratorFactory factory;
 };
 
@@ -64,9 +65,10 @@ IntegratorParams ResolveParams(const IntegratorEntry& entry,
 std::vector<ParamSpec> CommonParams();
 /// Parameters of the tables stage, added to entries with uses_ms_tables.
 std::vector<ParamSpec> TableParams();
-/// The tables stage's options from a table method's resolved parameters
-/// (grid left at its default; the table seed is fixed).
-TableOptions TableOptionsFor(const IntegratorParams& params);
+/// The tables stage's options for a table method from its entry (which
+/// sources it reads) and resolved parameters (grid left at its default; the
+/// table seed is fixed).
+TableOptions TableOptionsFor(const IntegratorEntry& entry, const IntegratorParams& params);
 /// Text for `haze list`.
 std::string DescribeIntegrators();
 

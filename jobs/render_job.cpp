@@ -134,14 +134,15 @@ RenderResult RunRender(const RenderRequest& req) {
   // The tables stage: once, before the first pass, timed apart.
   std::unique_ptr<TableSet> tables;
   if (entry.uses_ms_tables) {
-    const TableOptions table_options = TableOptionsFor(params);
+    const TableOptions table_options = TableOptionsFor(entry, params);
     TableCache cache(DefaultTableCacheDir());
     ProgressBar table_bar("tables", req.progress);
     tables = std::make_unique<TableSet>(*scene, table_options, cache, [&](int64_t done, int64_t total) {
       table_bar.Update(double(done) / double(total), std::to_string(done) + " photons");
     });
-    table_bar.Finish(std::to_string(tables->num_tables()) + " tables" +
-                     (tables->num_gains() ? ", " + std::to_string(tables->num_gains()) + " halfspace gains" : ""));
+    table_bar.Finish(
+        std::to_string(tables->num_tables()) + " tables" +
+        (tables->num_gains() ? ", " + std::to_string(tables->num_gains()) + " halfspace gains" : ""));
     settings.tables = tables.get();
   }
   auto integrator = entry.factory(*scene, settings, params);

@@ -62,6 +62,7 @@ TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& 
       const double albedo = medium.sigma_s[c] / medium.sigma_t[c];
       const double extent = RoundedExtent(chord * medium.sigma_t[c]);
       for (SourceType source : {SourceType::kPoint, SourceType::kSegment}) {
+        if (!(source == SourceType::kPoint ? options.point_tables : options.segment_tables)) continue;
         const Key key{int(source), albedo, medium.g, extent};
         auto& slot = shared[key];
         if (!slot) {

@@ -1,8 +1,9 @@
 // The multiple-scattering tables one job needs (the pipeline's `tables`
 // stage, run once before the first pass and timed apart from rendering).
 // For every scattering medium of the scene and every colour channel: the
-// point and segment tables of that channel's (albedo, g) at the job's
-// handover order m, reaching as far as light can travel inside the medium
+// point and segment tables (those the integrator reads: TableOptions) of
+// that channel's (albedo, g) at the job's handover order m, reaching as far
+// as light can travel inside the medium
 // (PHYSICS.md, "Extent and resolution follow the scene"): the largest chord
 // of the medium's shapes, in that channel's mean free paths, rounded up to a
 // coarse ladder so that nearby scenes share cache entries. Channels (and
@@ -31,6 +32,8 @@ struct TableOptions {
   // ms_boundary = halfspace: the Fresnel gains of each medium's dielectric
   // boundaries (halfspace_gain.h), traced with as many photons as a table.
   bool halfspace_gains = false;
+  // Which sources the job's integrator looks up (vrl_ms: segment tables only).
+  bool point_tables = true, segment_tables = true;
 };
 
 struct MediumTables {

@@ -86,7 +86,7 @@ inline MsRendered RenderMs(const std::string& scene_json, const std::string& int
   settings.min_order = p.Int("min_order");
   settings.max_order = p.Int("max_order");
   if (entry.uses_ms_tables) {
-    TableOptions options = TableOptionsFor(p);
+    TableOptions options = TableOptionsFor(entry, p);
     options.grid = grid;
     TableCache cache(cache_dir);
     r.tables = std::make_unique<TableSet>(*r.scene, options, cache);
