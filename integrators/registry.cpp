@@ -23,7 +23,8 @@ std::vector<ParamSpec> TableParams() {
        0,
        {"none", "image", "halfspace"},
        "table lookups near the medium's boundary (ms_boundary.h): none (unbounded medium), image "
-       "(extrapolated-boundary image, A from F_dr), halfspace (image + traced Fresnel gain)"},
+       "(extrapolated-boundary image, A from F_dr), halfspace (image, A = 1, times a traced half-space "
+       "gain)"},
   };
 }
 

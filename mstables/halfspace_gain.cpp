@@ -15,6 +15,8 @@
 
 namespace haze {
 
+double HalfspaceImageDistance(double albedo, double g) { return 2 / (3 * (1 - albedo * g)); }
+
 double DiffuseFresnelReflectance(double eta) {
   if (eta >= 1) return -1.440 / (eta * eta) + 0.710 / eta + 0.668 + 0.0636 * eta;
   return -0.4399 + 0.7099 / eta - 0.3319 / (eta * eta) + 0.0636 / (eta * eta * eta);
@@ -24,30 +26,55 @@ namespace {
 constexpr int kBlocks = 8;  // fixed: the split does not follow the thread count
 
 struct Tally {
-  std::vector<double> reflecting, open;  // [depth][mu of the flight]: weight * track length
+  // [depth][mu of the flight]: weight * track length. `reflecting`: the
+  // half-space with the Fresnel boundary; `unbounded` and `mirrored`: the
+  // same walks in an unbounded medium, at depth z and at the image point
+  // -2 z_b - z with the direction mirrored, whose difference is the image
+  // rule's field.
+  std::vector<double> reflecting, unbounded, mirrored;
 };
 
 class HalfspaceTracer {
  public:
-  explicit HalfspaceTracer(const HalfspaceGainDefinition& def) : def_(def) {}
+  HalfspaceTracer(const HalfspaceGainDefinition& def, double z_b) : def_(def), z_b_(z_b) {}
 
+  /// Both walks of one photon, drawing the same random numbers, so they
+  /// coincide until the first boundary crossing (correlated: the ratio's
+  /// noise is that of what the boundary changes).
   void Trace(int64_t photon, Tally& tally) const {
+    Walk(photon, /*bounded=*/true, tally);
+    Walk(photon, /*bounded=*/false, tally);
+  }
+
+  double DepthEdge(int i) const {
+    const double u = double(i) / def_.n_depth;
+    return def_.extent * u * u;
+  }
+
+ private:
+  void Walk(int64_t photon, bool bounded, Tally& tally) const {
     PhotonRng rng(Rng(def_.seed, 2, uint64_t(photon)).NextU64());
     double z = -std::log(1 - rng.Uniform());  // the entering ray's first event
     Vec3 w = SampleHenyeyGreenstein(Vec3(0, 0, 1), def_.g, {rng.Uniform(), rng.Uniform()});
     double weight = def_.albedo;
-    bool reflected = false;  // the open boundary's walk ended at the first crossing
     int events = 1;
     const int first_counted = def_.min_order - 1;
     const double drop = 3 * def_.extent;
     for (;;) {
-      double length = -std::log(1 - rng.Uniform());
+      const double length = -std::log(1 - rng.Uniform());
       const bool counted = events >= first_counted;
-      if (w.z < 0 && z + w.z * length < 0) {  // reaches the boundary
+      const double z_end = z + w.z * length;
+      if (!bounded) {
+        if (counted) {
+          Deposit(z, z_end, w.z, weight, tally.unbounded);
+          Deposit(-2 * z_b_ - z, -2 * z_b_ - z_end, -w.z, weight, tally.mirrored);
+        }
+        z = z_end;
+        if (std::abs(z + z_b_) > drop + z_b_) return;
+      } else if (w.z < 0 && z_end < 0) {  // reaches the boundary
         const double t_hit = -z / w.z;
-        if (counted) Deposit(z, 0, w.z, weight, !reflected, tally);
+        if (counted) Deposit(z, 0, w.z, weight, tally.reflecting);
         weight *= FresnelDielectric(w.z, def_.eta);  // from inside: cos_i < 0 against the outward normal
-        reflected = true;
         if (weight <= 0) return;
         // The rest of this flight is not tallied: light whose last
         // interaction before the camera-side event is the reflection is the
@@ -57,13 +84,12 @@ class HalfspaceTracer {
         w.z = -w.z;
         z = w.z * (length - t_hit);
       } else {
-        const double z_end = z + w.z * length;
-        if (counted) Deposit(z, z_end, w.z, weight, !reflected, tally);
+        if (counted) Deposit(z, z_end, w.z, weight, tally.reflecting);
         z = z_end;
+        if (z > drop) return;
       }
       ++events;
       weight *= def_.albedo;
-      if (z > drop) return;
       if (weight < 1) {  // analog absorption, as the table builder
         if (rng.Uniform() >= weight) return;
         weight = 1;
@@ -72,15 +98,10 @@ class HalfspaceTracer {
     }
   }
 
-  double DepthEdge(int i) const {
-    const double u = double(i) / def_.n_depth;
-    return def_.extent * u * u;
-  }
-
- private:
   // The flight from depth z0 to z1 with direction cosine mu, cut at the
-  // depth cells; track length per cell is the depth step over |mu|.
-  void Deposit(double z0, double z1, double mu, double weight, bool open, Tally& tally) const {
+  // depth cells in [0, extent]; track length per cell is the depth step
+  // over |mu|.
+  void Deposit(double z0, double z1, double mu, double weight, std::vector<double>& cells) const {
     const int n = def_.n_depth;
     const int im = std::clamp(int((mu + 1) * 0.5 * def_.n_mu), 0, def_.n_mu - 1);
     const double lo = std::max(0.0, std::min(z0, z1)), hi = std::min(def_.extent, std::max(z0, z1));
@@ -90,16 +111,14 @@ class HalfspaceTracer {
     double z = lo;
     while (z < hi && i < n) {
       const double edge = std::min(hi, DepthEdge(i + 1));
-      const double amount = weight * (edge - z) * inv_mu;
-      const size_t index = size_t(i) * size_t(def_.n_mu) + size_t(im);
-      tally.reflecting[index] += amount;
-      if (open) tally.open[index] += amount;
+      cells[size_t(i) * size_t(def_.n_mu) + size_t(im)] += weight * (edge - z) * inv_mu;
       z = edge;
       ++i;
     }
   }
 
   const HalfspaceGainDefinition& def_;
+  const double z_b_;
 };
 
 // M[k][j]: the HG phase averaged over azimuth between w_o in mu bin k and
@@ -136,43 +155,50 @@ HalfspaceGain::HalfspaceGain(const HalfspaceGainDefinition& def) : def_(def) {
   const auto start = std::chrono::steady_clock::now();
   const size_t cells = size_t(def.n_depth) * size_t(def.n_mu);
   std::vector<Tally> blocks(kBlocks);
-  HalfspaceTracer tracer(def_);
+  HalfspaceTracer tracer(def_, HalfspaceImageDistance(def.albedo, def.g));
   tbb::parallel_for(0, kBlocks, 1, [&](int b) {
     Tally& t = blocks[size_t(b)];
     t.reflecting.assign(cells, 0);
-    t.open.assign(cells, 0);
+    t.unbounded.assign(cells, 0);
+    t.mirrored.assign(cells, 0);
     const int64_t begin = def.photons * b / kBlocks, end = def.photons * (b + 1) / kBlocks;
     for (int64_t p = begin; p < end; ++p) tracer.Trace(p, t);
   });
   const std::vector<double> phase = AzimuthalPhase(def.n_mu, def.g);
-  // S = phase * L per depth cell, per block and for the sum of blocks.
+  // S = phase * L per depth cell: the traced field and the image rule's.
   auto source = [&](const std::vector<double>& l, size_t depth, int k) {
     double s = 0;
     for (int j = 0; j < def.n_mu; ++j)
       s += phase[size_t(k) * size_t(def.n_mu) + size_t(j)] * l[depth * size_t(def.n_mu) + size_t(j)];
     return s;
   };
+  auto model = [&](const Tally& t, size_t depth, int k) {
+    return source(t.unbounded, depth, k) - source(t.mirrored, depth, k);
+  };
   Tally total;
   total.reflecting.assign(cells, 0);
-  total.open.assign(cells, 0);
+  total.unbounded.assign(cells, 0);
+  total.mirrored.assign(cells, 0);
   for (const Tally& t : blocks)
     for (size_t i = 0; i < cells; ++i) {
       total.reflecting[i] += t.reflecting[i];
-      total.open[i] += t.open[i];
+      total.unbounded[i] += t.unbounded[i];
+      total.mirrored[i] += t.mirrored[i];
     }
   gain_.assign(cells, 1.0f);
   double err2 = 0, weights = 0;
   for (size_t d = 0; d < size_t(def.n_depth); ++d)
     for (int k = 0; k < def.n_mu; ++k) {
-      const double open = source(total.open, d, k);
-      if (!(open > 0)) continue;
-      const double gain = source(total.reflecting, d, k) / open;
+      const double image = model(total, d, k);
+      const double traced = source(total.reflecting, d, k);
+      if (!(image > 0) || !(traced > 0)) continue;  // no photons here: leave the image rule alone
+      const double gain = traced / image;
       gain_[d * size_t(def.n_mu) + size_t(k)] = float(gain);
       // Spread of the per-block ratios (each block is 1/8 of the photons).
       double sum = 0, sum2 = 0;
       int n = 0;
       for (const Tally& t : blocks) {
-        const double o = source(t.open, d, k);
+        const double o = model(t, d, k);
         if (!(o > 0)) continue;
         const double r = source(t.reflecting, d, k) / o;
         sum += r;
@@ -182,8 +208,8 @@ HalfspaceGain::HalfspaceGain(const HalfspaceGainDefinition& def) : def_(def) {
       if (n > 1) {  // weighted by the field, so that empty deep cells do not dominate
         const double mean = sum / n;
         const double var = std::max(0.0, (sum2 / n - mean * mean) * n / (n - 1)) / n;
-        err2 += open * var / (gain * gain);
-        weights += open;
+        err2 += traced * var / (gain * gain);
+        weights += traced;
       }
     }
   relative_error_ = weights > 0 ? std::sqrt(err2 / weights) : 0;

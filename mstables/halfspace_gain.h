@@ -1,26 +1,28 @@
-// The Fresnel gain of a dielectric boundary for the segment tables' field
+// The half-space correction of the segment tables' field
 // (ms_boundary = halfspace; PHYSICS.md "Where tables are wrong").
 //
-// The image rule (a negative source mirrored across the extrapolated
-// boundary) makes an unbounded medium's field right near an index-matched
-// boundary, but a dielectric one reflects part of the escaping light back
+// The image rule (a negative source mirrored across an extrapolated
+// boundary) makes an unbounded medium's field nearly right near an
+// index-matched boundary, to a few per cent that depend on albedo and g,
+// and a dielectric boundary also reflects part of the escaping light back
 // in (internal reflection: about 60 % of a diffuse flux at IOR 1.5), which
-// no image of the unbounded field models. This factor measures it directly:
-// a photon tracer in a half-space (optical units, depth z >= 0 below a flat
-// boundary of relative IOR eta) with the segment table's source, a ray
-// entering at normal incidence along +z and attenuated as exp(-s), tallies
-// the laterally integrated in-scattered source term of orders >= m,
-// S(z, mu) with mu the cosine of w_o to the inward normal, twice: with the
-// boundary reflecting by Fresnel (S_eta) and with it letting everything out
-// (S_1, the part of the same walks before their first reflection). Flights
-// that start at a reflection are not tallied: light whose last interaction
-// before the camera-side event is the boundary is the integrators' surface
-// branch, rendered exactly, so S_eta counts only the volume-to-volume light
-// that earlier reflections add. The gain G(z, mu) = S_eta / S_1 >= 1
-// multiplies the image-corrected lookup.
+// no image of the unbounded field models. This factor measures both at
+// once: a photon tracer with the segment table's source (a ray entering at
+// normal incidence along +z, attenuated as exp(-s)) tallies the laterally
+// integrated in-scattered source term of orders >= m, S(z, mu) at depth z
+// with mu the cosine of w_o to the inward normal, in a half-space (depth
+// z >= 0 below a flat boundary of relative IOR eta, reflecting by Fresnel:
+// S_eta) and, with the same random numbers, in an unbounded medium, where
+// the image rule's field S_image(z, mu) = S(z, mu) - S(-2 z_b - z, -mu) is
+// read off (z_b = 2 D, the rule with A = 1 that the halfspace lookups use).
+// Flights that start at a reflection are not tallied: light whose last
+// interaction before the camera-side event is the boundary is the
+// integrators' surface branch, rendered exactly, so S_eta counts only the
+// volume-to-volume light. The gain G(z, mu) = S_eta / S_image multiplies the
+// image-corrected lookup.
 //
 // It is exact for the geometry it was traced in (a wide slab lit and seen
-// at normal incidence, up to the image rule's own error) and an
+// at normal incidence, up to the table's own discretisation) and an
 // approximation elsewhere: it does not know the source's incidence, its
 // distance from the boundary or the boundary's curvature.
 #pragma once
@@ -54,7 +56,7 @@ class HalfspaceGain {
   /// `mu_inward` to the inward normal; bilinear between cell centres,
   /// clamped at the ends.
   double Evaluate(double depth, double mu_inward) const;
-  /// RMS over cells, weighted by the field S_1, of the standard error of G
+  /// RMS over cells, weighted by the field S_eta, of the standard error of G
   /// (from the spread of 8 photon blocks), relative to G.
   double relative_error() const { return relative_error_; }
   double seconds() const { return seconds_; }
@@ -65,6 +67,10 @@ class HalfspaceGain {
   double relative_error_ = 0;
   double seconds_ = 0;
 };
+
+/// The image rule's extrapolation distance z_b = 2 D in mean free paths
+/// with A = 1 (D = 1 / (3 (1 - albedo g))): the one the gain is relative to.
+double HalfspaceImageDistance(double albedo, double g);
 
 /// Diffuse (hemispherically averaged) Fresnel reflectance of a boundary seen
 /// from inside a medium of relative IOR eta (the polynomial fits of Egan and

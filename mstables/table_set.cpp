@@ -19,13 +19,16 @@ double MediumChord(const Scene& scene, int medium) {
   return b.Empty() ? 0.0 : Length(b.Diagonal());
 }
 
-std::vector<double> DielectricBoundaryIors(const Scene& scene, int medium) {
+double BoundaryIor(const Scene& scene, const Shape& shape) {
+  if (shape.material < 0) return 1;
+  const Material& material = scene.materials[size_t(shape.material)];
+  return material.type == MaterialType::kDielectric ? material.ior : 1.0;
+}
+
+std::vector<double> BoundaryIors(const Scene& scene, int medium) {
   std::vector<double> iors;
-  for (const Shape& s : scene.shapes) {
-    if (s.interior_medium != medium || s.material < 0) continue;
-    const Material& material = scene.materials[size_t(s.material)];
-    if (material.type == MaterialType::kDielectric && material.ior != 1) iors.push_back(material.ior);
-  }
+  for (const Shape& s : scene.shapes)
+    if (s.interior_medium == medium) iors.push_back(BoundaryIor(scene, s));
   std::sort(iors.begin(), iors.end());
   iors.erase(std::unique(iors.begin(), iors.end()), iors.end());
   return iors;
@@ -40,6 +43,12 @@ double RoundedExtent(double optical_chord) {
     step *= 2;
   }
   return kMax;
+}
+
+double TableExtent(double optical_chord, double albedo, double g) {
+  constexpr double kDiffusionLengths = 16;
+  const double sigma_tr = std::sqrt(3 * (1 - albedo) * (1 - albedo * g));
+  return RoundedExtent(sigma_tr > 0 ? std::min(optical_chord, kDiffusionLengths / sigma_tr) : optical_chord);
 }
 
 TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& cache,
@@ -60,7 +69,7 @@ TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& 
                                     ": multiple-scattering tables need albedo < 1 (an infinite non-absorbing "
                                     "medium has no finite field)");
       const double albedo = medium.sigma_s[c] / medium.sigma_t[c];
-      const double extent = RoundedExtent(chord * medium.sigma_t[c]);
+      const double extent = TableExtent(chord * medium.sigma_t[c], albedo, medium.g);
       for (SourceType source : {SourceType::kPoint, SourceType::kSegment}) {
         if (!(source == SourceType::kPoint ? options.point_tables : options.segment_tables)) continue;
         const Key key{int(source), albedo, medium.g, extent};
@@ -94,7 +103,7 @@ void TableSet::BuildGains(const Scene& scene, int medium_index, const TableOptio
                           GainCache& cache) {
   const Medium& medium = scene.media[size_t(medium_index)];
   MediumTables& tables = media_[size_t(medium_index)];
-  for (double eta : DielectricBoundaryIors(scene, medium_index)) {
+  for (double eta : BoundaryIors(scene, medium_index)) {
     std::array<std::shared_ptr<const HalfspaceGain>, 3> per_channel;
     for (int c = 0; c < 3; ++c) {
       const MsTable* segment = tables.segment[size_t(c)].get();

@@ -29,8 +29,8 @@ struct TableOptions {
   uint64_t seed = 1;
   double tolerance = 0.01;  // codec error per cell, relative
   TableGrid grid;           // resolution; the extent is set per medium and channel
-  // ms_boundary = halfspace: the Fresnel gains of each medium's dielectric
-  // boundaries (halfspace_gain.h), traced with as many photons as a table.
+  // ms_boundary = halfspace: the half-space gains of each medium's boundary
+  // IORs (halfspace_gain.h), traced with as many photons as a table.
   bool halfspace_gains = false;
   // Which sources the job's integrator looks up (vrl_ms: segment tables only).
   bool point_tables = true, segment_tables = true;
@@ -39,7 +39,7 @@ struct TableOptions {
 struct MediumTables {
   // Per channel; null where the channel does not scatter.
   std::array<std::shared_ptr<const MsTable>, 3> point, segment;
-  // Per distinct IOR of the medium's dielectric boundaries (halfspace_gains):
+  // Per distinct IOR of the medium's boundaries (halfspace_gains):
   // that IOR and its per-channel gains (null where the channel does not scatter).
   std::vector<std::pair<double, std::array<std::shared_ptr<const HalfspaceGain>, 3>>> gains;
   /// The gain of boundary IOR eta for channel c; null if there is none.
@@ -77,9 +77,14 @@ class TableSet {
   int built_ = 0, loaded_ = 0, gains_ = 0;
 };
 
-/// The IORs (eta_inside / eta_outside, != 1) of the dielectric shapes that
-/// hold `medium`, ascending and distinct.
-std::vector<double> DielectricBoundaryIors(const Scene& scene, int medium);
+/// The relative IOR (eta_inside / eta_outside) a shape's boundary presents
+/// to the medium it holds: its dielectric material's, 1 for any other
+/// (index-matched: light crosses it unchanged as far as the tables know).
+double BoundaryIor(const Scene& scene, const Shape& shape);
+
+/// The boundary IORs of the shapes that hold `medium`, ascending and
+/// distinct.
+std::vector<double> BoundaryIors(const Scene& scene, int medium);
 
 /// Largest chord of the region a medium fills, in scene units: the diagonal
 /// of the bounds of the shapes holding it (of the whole scene for the
@@ -89,5 +94,14 @@ double MediumChord(const Scene& scene, int medium);
 /// The table extent, in mean free paths, for a chord of `optical_chord`:
 /// rounded up to 1, 1.5, 2, 3, 4, 6, 8, ... and clamped to [1, 256].
 double RoundedExtent(double optical_chord);
+
+/// The extent a medium's table gets: its optical chord, but no more than
+/// 16 diffusion lengths (1 / sigma_tr, sigma_tr = sqrt(3 (1 - albedo)
+/// (1 - albedo g)) in mean free paths), where the field has fallen by
+/// e^-16 and more: a fixed grid spread over a longer range only loses
+/// resolution near the source (on a 100-mfp slab at albedo 0.5 and g 0.7
+/// the laterally integrated field came out 6.4 % high at extent 192, 3.0 %
+/// at 24). Rounded by RoundedExtent.
+double TableExtent(double optical_chord, double albedo, double g);
 
 }  // namespace haze

@@ -31,11 +31,10 @@ MsBoundaryContext MakeBoundaryContext(const Scene& scene, int medium_index, MsBo
   for (size_t s = 0; s < scene.shapes.size(); ++s) {
     const Shape& shape = scene.shapes[s];
     if (shape.interior_medium != medium_index) continue;
-    const Material* material = shape.material >= 0 ? &scene.materials[size_t(shape.material)] : nullptr;
-    const bool dielectric = material && material->type == MaterialType::kDielectric && material->ior != 1;
+    const double ior = BoundaryIor(scene, shape);
     double a = 1;
-    if (mode == MsBoundary::kImage && dielectric) {
-      const double f_dr = DiffuseFresnelReflectance(material->ior);
+    if (mode == MsBoundary::kImage && ior != 1) {
+      const double f_dr = DiffuseFresnelReflectance(ior);
       a = (1 + f_dr) / (1 - f_dr);
     }
     if (shape.type != ShapeType::kSphere) ctx.exact = false;
@@ -44,11 +43,11 @@ MsBoundaryContext MakeBoundaryContext(const Scene& scene, int medium_index, MsBo
     for (int c = 0; c < 3; ++c) {
       const double reduced = medium.sigma_t[c] - medium.sigma_s[c] * medium.g;  // sigma_t (1 - albedo g)
       model.z_b[c] = reduced > 0 ? 2 * a / (3 * reduced) : 0.0;
-      if (mode == MsBoundary::kHalfspace && dielectric && medium.sigma_s[c] > 0) {
-        model.gain[size_t(c)] = tables ? tables->ForMedium(medium_index).Gain(material->ior, c) : nullptr;
+      if (mode == MsBoundary::kHalfspace && medium.sigma_s[c] > 0) {
+        model.gain[size_t(c)] = tables ? tables->ForMedium(medium_index).Gain(ior, c) : nullptr;
         if (!model.gain[size_t(c)])
-          throw std::invalid_argument("ms_boundary halfspace: no Fresnel gain for medium \"" + medium.name +
-                                      "\" at the boundary \"" + shape.name +
+          throw std::invalid_argument("ms_boundary halfspace: no half-space gain for medium \"" +
+                                      medium.name + "\" at the boundary \"" + shape.name +
                                       "\" (tables built without halfspace_gains)");
       }
     }
@@ -79,15 +78,39 @@ bool BoundaryNear(const MsBoundaryContext& ctx, const SegmentBoundaries* segment
 
 bool BoundaryFor(const MsBoundaryContext& ctx, const SourcePlane* plane, const SegmentBoundaries* segment,
                  const Vec3& x, double t, BoundaryPoint* b) {
-  if (plane && plane->shape >= 0 && size_t(plane->shape) < ctx.shapes.size() &&
-      ctx.shapes[size_t(plane->shape)].holds) {
-    b->n = plane->n;
-    b->shape = plane->shape;
-    b->distance = std::max(0.0, Dot(plane->p - x, plane->n));  // depth of x below the plane
-    b->p = x + plane->n * b->distance;
-    return true;
+  if (!plane || plane->shape < 0 || size_t(plane->shape) >= ctx.shapes.size() ||
+      !ctx.shapes[size_t(plane->shape)].holds)
+    return BoundaryNear(ctx, segment, x, t, b);
+  // The plane through the source's entry point s that puts x at its own
+  // depth d_x below the boundary (Frisvad et al. 2014's modified tangent
+  // plane, generalised to x inside): unit n with n . (x - s) = -d_x,
+  // otherwise as close as it can be to the mean of the two points'
+  // normals. Flat boundaries give their plane exactly; on a curved one the
+  // tangent plane at s would put x, which lies under it by about
+  // r^2 / 2R, that much too deep.
+  BoundaryPoint near;
+  const Vec3 v = x - plane->p;
+  const double v2 = Dot(v, v);
+  if (BoundaryNear(ctx, segment, x, t, &near) && Dot(near.n, plane->n) > 0 && v2 > 0) {
+    const double inv_len = 1 / std::sqrt(v2);
+    const Vec3 v_hat = v * inv_len;
+    const Vec3 mean = plane->n + near.n;
+    const Vec3 across = mean - v_hat * Dot(mean, v_hat);
+    const double across2 = Dot(across, across);
+    if (across2 > 1e-12) {
+      const double c = std::clamp(-near.distance * inv_len, -1.0, 1.0);  // n . v_hat
+      b->n = v_hat * c + across * (std::sqrt(1 - c * c) / std::sqrt(across2));
+      b->shape = plane->shape;
+      b->distance = near.distance;
+      b->p = x + b->n * b->distance;
+      return true;
+    }
   }
-  return BoundaryNear(ctx, segment, x, t, b);
+  b->n = plane->n;  // x at s, or the two normals too far apart: s's tangent plane
+  b->shape = plane->shape;
+  b->distance = std::max(0.0, Dot(plane->p - x, plane->n));  // depth of x below the plane
+  b->p = x + plane->n * b->distance;
+  return true;
 }
 
 double BoundedSegmentLookup(const MsTable& table, double sigma_t, const Vec3& p, const Vec3& w, double length,

@@ -16,11 +16,11 @@
 //              Fresnel reflectance of a dielectric boundary (1 for others).
 //              The classical rule of diffusion theory (Farrell et al. 1992;
 //              Jensen et al. 2001, eq. 6), applied to the table's field.
-//   halfspace  the image rule with A = 1 (right for an index-matched
-//              boundary), times the Fresnel gain G(depth, mu) of a dielectric
-//              boundary's IOR, traced in a half-space by the tables stage
-//              (mstables/halfspace_gain.h). Equal to `image` at index-matched
-//              boundaries.
+//   halfspace  the image rule with A = 1, times the half-space gain
+//              G(depth, mu) of the boundary's IOR (1 for index-matched
+//              ones): the traced half-space field over the image rule's,
+//              from the tables stage (mstables/halfspace_gain.h). It
+//              corrects the rule's own error and adds internal reflection.
 //
 // The image's field is subtracted without clamping: each image point is
 // farther from x than its source point, so the difference is positive but
@@ -50,7 +50,7 @@ MsBoundary ParseMsBoundary(const std::string& name);
 /// How lookups near one boundary shape of a medium are corrected.
 struct BoundaryModel {
   RGB z_b;                                     // extrapolation distance per channel, scene units
-  std::array<const HalfspaceGain*, 3> gain{};  // halfspace: per channel; null at index-matched shapes
+  std::array<const HalfspaceGain*, 3> gain{};  // halfspace: per channel
   bool holds = false;                          // the shape holds the context's medium
 };
 
@@ -94,12 +94,15 @@ struct SourcePlane {
   int shape = -1;
 };
 
-/// The plane a lookup at x uses: the source's (`plane`, if not null and its
-/// shape holds the context's medium), else BoundaryNear's. The source's
-/// plane is the classical dipole's (Jensen et al. 2001 place the images at
-/// the light's entry point): the escape near where the light entered, which
-/// dominates for high albedo, is what the nearest plane to x misses on
-/// curved shapes seen from the side.
+/// The plane a lookup at x uses. Without a source plane (or one of a shape
+/// not holding the context's medium): BoundaryNear's. With one, the plane
+/// through the source's start s that puts x at its own depth below the
+/// boundary, tilted as little as that allows from the mean of the normals
+/// at s and at x's nearest boundary point (the modified tangent plane of
+/// the directional dipole, Frisvad et al. 2014): on a flat face the face's
+/// plane, on a curved one neither point is pushed too deep. Images at the
+/// light's entry are the classical dipole's (Jensen et al. 2001): the
+/// escape near where the light entered dominates at high albedo.
 bool BoundaryFor(const MsBoundaryContext& ctx, const SourcePlane* plane, const SegmentBoundaries* segment,
                  const Vec3& x, double t, BoundaryPoint* b);
 

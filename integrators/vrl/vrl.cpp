@@ -396,7 +396,7 @@ void VrlIntegrator::GatherSegment(const Walk& w, double tmax, int pixel, Rng& rn
   int lo = kMaxLocalOrders, hi = -1;
   for (const Vrl& vrl : vrls) {
     if (ms && vrl.prior_events == 0 && vrl.medium == medium_index) {
-      if (!boundaries_ready && vrl.entry_shape < 0) {  // sources on a surface use their own plane
+      if (!boundaries_ready) {  // every lookup needs x's boundary, sources on a surface too
         PrepareSegmentBoundaries(ms->boundary, o, d, tmax, &boundaries);
         boundaries_ready = true;
       }

@@ -3,8 +3,9 @@
 // ms_boundary mode, for a glass sphere (analytic boundary, Fresnel gain in
 // halfspace) and an index-matched box (12-triangle mesh: an Embree point
 // query per camera segment, shared by its VRLs), with the plane nearest x
-// or the source's own (vrl_ms's k = 0 VRLs entering through the surface:
-// no query). The bound: a mode
+// or the one through the source's entry point (vrl_ms's k = 0 VRLs entering
+// through the surface; it needs x's nearest boundary too). The issue's
+// bound: a mode
 // costs at most 1.5x `none`; compare the rows of one run (ratios, not
 // times).
 #include <benchmark/benchmark.h>
@@ -109,7 +110,7 @@ void BM_MsSegmentEstimate(benchmark::State& state) {
   RGB sum;
   for (auto _ : state) {
     const CameraSegment& c = segments[k];
-    if (i == 0 && !own_plane) PrepareSegmentBoundaries(tables[0].boundary, c.o, c.d, kTmax, &boundaries);
+    if (i == 0) PrepareSegmentBoundaries(tables[0].boundary, c.o, c.d, kTmax, &boundaries);
     const Source& s = sources[i];
     const SourcePlane plane{s.p, Vec3(0, 1, 0), 0};  // the sources enter through the top
     sum += EstimateMsSegment(tables[0], s.p, s.w, kChord, RGB(1), c.o, c.d, kTmax, s.u1, s.u2, s.u3,

@@ -1,15 +1,16 @@
 // Boundary-aware table lookups (integrators/common/ms_boundary.h):
 // (a) the diffuse Fresnel fit against the hemispherical integral of the
 //     exact Fresnel reflectance;
-// (b) the half-space Fresnel gain: exactly 1 at an index-matched boundary,
-//     >= 1 behind glass, independent of the thread count;
+// (b) the half-space gain: independent of the thread count, near 1 deep
+//     inside, behind glass above the index-matched one;
 // (c) the image rule's geometry: zero on the extrapolated plane for
 //     directions in it, between 0 and the plain lookup below it;
 // (d) vrl_ms's ms layer against volpath's orders >= 3 on the wide slab of
 //     configs/scenes/boundary_slab.json (lit and seen at normal incidence)
-//     per mode: within 3 % (plus 4 standard errors) for image and halfspace
-//     at an index-matched boundary (`none` shown to be off, so the test sees
-//     the boundary at all), and halfspace behind IOR 1.5 within 5 % of vrl.
+//     per mode: within 3 % (plus 4 standard errors) for halfspace and 6 %
+//     for image at an index-matched boundary (`none` shown to be off, so the
+//     test sees the boundary at all), and halfspace behind IOR 1.5 within
+//     5 % of vrl.
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -53,14 +54,8 @@ HalfspaceGainDefinition GainDefinition(double eta) {
   return def;
 }
 
-TEST(MsBoundary, HalfspaceGainIsOneAtAnIndexMatchedBoundary) {
-  const HalfspaceGain gain(GainDefinition(1.0));
-  for (double depth : {0.0, 0.1, 1.0, 4.0, 15.0, 100.0})
-    for (double mu : {-1.0, -0.5, 0.0, 0.3, 1.0}) EXPECT_EQ(gain.Evaluate(depth, mu), 1.0);
-}
-
-TEST(MsBoundary, HalfspaceGainBehindGlassIsAboveOneAndThreadIndependent) {
-  const HalfspaceGainDefinition def = GainDefinition(1.5);
+TEST(MsBoundary, HalfspaceGainIsThreadIndependentAndNearOneDeepAtAnIndexMatchedBoundary) {
+  const HalfspaceGainDefinition def = GainDefinition(1.0);
   const HalfspaceGain gain(def);
   std::unique_ptr<HalfspaceGain> serial;
   {
@@ -68,14 +63,35 @@ TEST(MsBoundary, HalfspaceGainBehindGlassIsAboveOneAndThreadIndependent) {
     serial = std::make_unique<HalfspaceGain>(def);
   }
   EXPECT_LT(gain.relative_error(), 0.05);
-  double shallow_up = 0;
   for (double depth : {0.0, 0.2, 1.0, 3.0, 8.0, 15.0})
     for (double mu : {-0.9, -0.3, 0.3, 0.9}) {
       const double g = gain.Evaluate(depth, mu);
-      EXPECT_GE(g, 1.0) << depth << " " << mu;  // reflection only adds light, walk by walk
-      EXPECT_LT(g, 5.0) << depth << " " << mu;
       EXPECT_EQ(g, serial->Evaluate(depth, mu));
-      if (depth == 0.2 && mu == -0.9) shallow_up = g;
+      // The image rule is a few per cent off near the boundary (the
+      // gain's reason to exist) and right deep inside, where the image's
+      // field and the escaped light are both small (2.6 diffusion lengths
+      // and more: 1 / sigma_tr = 3.1 mfp here).
+      EXPECT_GT(g, 0.6) << depth << " " << mu;
+      EXPECT_LT(g, 1.2) << depth << " " << mu;
+      if (depth == 8) {
+        EXPECT_NEAR(g, 1.0, 0.05) << depth << " " << mu;
+      }
+    }
+}
+
+TEST(MsBoundary, HalfspaceGainBehindGlassExceedsTheIndexMatchedOne) {
+  // Same photons, same image-rule field: the walks differ only after their
+  // first crossing, where the glass reflects what the open boundary lets
+  // out, so the dielectric's field is the open one plus what reflection
+  // adds, walk by walk.
+  const HalfspaceGain glass(GainDefinition(1.5)), open(GainDefinition(1.0));
+  double shallow_up = 0;
+  for (double depth : {0.0, 0.2, 1.0, 3.0, 8.0, 15.0})
+    for (double mu : {-0.9, -0.3, 0.3, 0.9}) {
+      const double g = glass.Evaluate(depth, mu);
+      EXPECT_GE(g, open.Evaluate(depth, mu)) << depth << " " << mu;
+      EXPECT_LT(g, 5.0) << depth << " " << mu;
+      if (depth == 0.2 && mu == -0.9) shallow_up = g / open.Evaluate(depth, mu);
     }
   // Near the boundary, toward it (mu < 0): internal reflection at IOR 1.5
   // sends back a large part of the escaping light.
@@ -168,11 +184,20 @@ TEST(MsBoundary, LookupsUseTheSourcesOwnPlaneElseTheNearestBoundary) {
   EXPECT_NEAR(ctx.shapes[0].z_b[0], 2.0 / (3 * 2.0), 1e-12);  // A = 1, D = 1 / (3 sigma_t)
   const Vec3 x(0.2, 0.5, 0.1);
   BoundaryPoint b;
-  // A source entering at the top: its tangent plane, x's depth below it.
+  // A source entering at the top: the plane through its entry point that
+  // keeps x at its own depth, tilted between the two normals.
   const SourcePlane top{Vec3(0, 1, 0), Vec3(0, 1, 0), 0};
   ASSERT_TRUE(BoundaryFor(ctx, &top, nullptr, x, 0, &b));
   EXPECT_EQ(b.shape, 0);
-  EXPECT_NEAR(b.distance, 0.5, 1e-12);
+  EXPECT_NEAR(b.distance, 1 - Length(x), 1e-12);
+  EXPECT_NEAR(Length(b.n), 1, 1e-12);
+  EXPECT_NEAR(Dot(top.p - b.p, b.n), 0, 1e-12);  // the entry point lies on it
+  EXPECT_NEAR(Dot(b.p - x, b.n), b.distance, 1e-12);
+  EXPECT_GT(Dot(b.n, top.n), Dot(Normalize(x), top.n));
+  EXPECT_GT(Dot(b.n, Normalize(x)), Dot(Normalize(x), top.n));
+  // x at the entry point itself: the tangent plane there.
+  ASSERT_TRUE(BoundaryFor(ctx, &top, nullptr, top.p, 0, &b));
+  EXPECT_NEAR(b.distance, 0, 1e-12);
   EXPECT_NEAR(b.n.y, 1, 1e-12);
   // A plane on a shape that does not hold the medium is not used: the
   // nearest point of the sphere, radially out from x.
@@ -185,6 +210,26 @@ TEST(MsBoundary, LookupsUseTheSourcesOwnPlaneElseTheNearestBoundary) {
   EXPECT_NEAR(b.distance, 1 - Length(x), 1e-12);
 }
 
+TEST(MsBoundary, OnAFlatFaceTheSourcePlaneIsTheFace) {
+  const auto scene = SceneFromJson(R"({
+    "description": "a medium box",
+    "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov": 30, "resolution": [4, 4]},
+    "media": [{"name": "milk", "sigma_t": 1, "albedo": 0.9, "g": 0}],
+    "materials": [{"name": "matched", "type": "null"}],
+    "shapes": [{"type": "box", "min": [-5, -5, -5], "max": [5, 0, 5], "material": "matched", "medium": "milk"}],
+    "lights": [{"type": "directional", "direction": [0, -1, 0], "irradiance": 1}]
+  })");
+  const MsBoundaryContext ctx = MakeBoundaryContext(*scene, 0, MsBoundary::kImage, nullptr);
+  EXPECT_FALSE(ctx.exact);
+  const SourcePlane top{Vec3(-1, 0, 0.5), Vec3(0, 1, 0), 0};
+  BoundaryPoint b;
+  for (const Vec3& x : {Vec3(0.3, -0.7, -0.2), Vec3(2, -1.5, 1), Vec3(-1, -0.01, 0.5)}) {
+    ASSERT_TRUE(BoundaryFor(ctx, &top, nullptr, x, 0, &b));
+    EXPECT_NEAR(b.distance, -x.y, 1e-9) << x.x;
+    EXPECT_NEAR(b.n.y, 1, 1e-9) << x.x;
+  }
+}
+
 // The wide slab of configs/scenes/boundary_slab.json with albedo a, g and
 // boundary material `material` ("matched" or "glass").
 std::string Slab(double albedo, double g, const std::string& material) {
@@ -193,15 +238,15 @@ std::string Slab(double albedo, double g, const std::string& material) {
   j["media"][0]["albedo"] = albedo;
   j["media"][0]["g"] = g;
   j["shapes"][0]["material"] = material;
-  // A 12 x 12 mfp view (still 14 mfp from the side faces): more of each
+  // A 40 x 40 mfp view (still 30 mfp from the side faces): more of each
   // pass's light paths reach it than the scene's 2 x 2.
-  j["camera"]["extent"] = 12;
+  j["camera"]["extent"] = 40;
   return j.dump();
 }
 
 // vrl_ms's ms layer per ms_boundary mode (default table grid, 2^18
 // photons; the slab is gray, so channel 0 stands for all): the image mean
-// over 8 seeds of 50 passes, its error from their spread (the pixels of a
+// over 8 seeds of 100 passes, its error from their spread (the pixels of a
 // pass share its light paths, so the film's per-pixel errors would not do).
 std::map<std::string, Estimate> MsLayers(const std::string& scene, const std::string& cache_dir) {
   std::map<std::string, Estimate> out;
@@ -210,7 +255,7 @@ std::map<std::string, Estimate> MsLayers(const std::string& scene, const std::st
     double sum = 0, sum2 = 0;
     for (int s = 0; s < kSeeds; ++s) {
       const MsRendered r = RenderMs(
-          scene, "vrl_ms", 50, {{"ms_boundary", mode}, {"vrl_paths", "1024"}, {"table_photons", "262144"}},
+          scene, "vrl_ms", 100, {{"ms_boundary", mode}, {"vrl_paths", "1024"}, {"table_photons", "262144"}},
           31 + uint64_t(s), 3, cache_dir, TableGrid());
       EXPECT_EQ(r.film.discarded(), 0);
       const double v = ImageMean(r.film, r.film.layout().MsLayer(), 0).mean;
@@ -234,12 +279,14 @@ TEST(MsBoundary, MsLayerMatchesOrdersAboveTwoOnAnIndexMatchedWideSlab) {
     for (const auto& [mode, e] : ms)
       std::cout << "albedo 0.9, g " << g << ", " << mode << ": ms " << e.mean << " +- " << e.se
                 << ", volpath " << ref.mean << " +- " << ref.se << ", ratio " << e.mean / ref.mean << "\n";
-    const double se = std::hypot(ms.at("image").se, ref.se);
+    const double se = std::hypot(ms.at("halfspace").se, ref.se);
     EXPECT_LT(se, 0.01 * ref.mean) << "g " << g << ": too noisy to be a test";
-    EXPECT_NEAR(ms.at("image").mean, ref.mean, 0.03 * ref.mean + 4 * se) << "g " << g;
-    // At an index-matched boundary halfspace is image exactly.
-    EXPECT_EQ(ms.at("halfspace").mean, ms.at("image").mean) << "g " << g;
-    // The unbounded lookup is measurably off (+52 % at g = 0, +9 % at 0.7).
+    EXPECT_NEAR(ms.at("halfspace").mean, ref.mean, 0.03 * ref.mean + 4 * se) << "g " << g;
+    // The image rule alone keeps its own error (a half-space tracer puts it
+    // at +2.9 % at g = 0, -0.2 % at 0.7).
+    EXPECT_NEAR(ms.at("image").mean, ref.mean, 0.06 * ref.mean + 4 * std::hypot(ms.at("image").se, ref.se))
+        << "g " << g;
+    // The unbounded lookup is measurably off (+54 % at g = 0, +8 % at 0.7).
     EXPECT_GT(ms.at("none").mean, ref.mean * 1.04 + 4 * std::hypot(ms.at("none").se, ref.se)) << "g " << g;
   }
 }
@@ -250,8 +297,9 @@ TEST(MsBoundary, MsLayerMatchesOrdersAboveTwoOnAnIndexMatchedWideSlab) {
 // an internal reflection (vrl's surface branch path-traces it, and a delta
 // light is never reached from inside the glass); an independent half-space
 // tracer puts it at 12.5 % of orders >= 3 here, and agrees with vrl on the
-// rest to 1 %. So this checks the table part's own field: halfspace was
-// measured at +0.0 % of vrl, none at -0.9 %, image at -5.2 %.
+// rest to 2 %. So this checks the table part's own field: halfspace was
+// measured at -1.7 % of vrl, none at +0.3 %, image at -4.0 % (the tracer's
+// truth: +0.5 %, +1.8 %, -2.5 %; configs/experiments/ms-boundary-glass.json).
 TEST(MsBoundary, HalfspaceMsLayerMatchesVrlBehindGlass) {
   TempDir dir;
   const std::string scene = Slab(0.9, 0.0, "glass");
@@ -261,7 +309,7 @@ TEST(MsBoundary, HalfspaceMsLayerMatchesVrlBehindGlass) {
   constexpr int kSeeds = 8;
   for (int s = 0; s < kSeeds; ++s) {
     const Rendered vrl =
-        Render(scene, "vrl", 700, {{"min_order", "3"}, {"vrl_paths", "256"}}, 50 + uint64_t(s));
+        Render(scene, "vrl", 1600, {{"min_order", "3"}, {"vrl_paths", "256"}}, 50 + uint64_t(s));
     const double v = ImageMean(vrl.film, 0, 0).mean;
     sum += v;
     sum2 += v * v;

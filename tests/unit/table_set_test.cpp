@@ -84,6 +84,14 @@ TEST(TableSet, RefusesMediaWithoutAbsorption) {
   }
 }
 
+TEST(TableSet, ExtentStopsAtSixteenDiffusionLengths) {
+  // albedo 0.5, g 0: 1 / sigma_tr = 1 / sqrt(1.5) = 0.816 mfp -> 13.1 -> 16.
+  EXPECT_EQ(TableExtent(150, 0.5, 0.0), 16.0);
+  EXPECT_EQ(TableExtent(10, 0.5, 0.0), 12.0);  // the chord, when shorter
+  // albedo 0.99, g 0.7: 1 / sigma_tr = 10.4 mfp -> 167: the 150-mfp chord.
+  EXPECT_EQ(TableExtent(150, 0.99, 0.7), 192.0);
+}
+
 TEST(TableSet, RoundedExtentLadder) {
   EXPECT_EQ(RoundedExtent(0.01), 1.0);
   EXPECT_EQ(RoundedExtent(1.0), 1.0);
