@@ -268,27 +268,43 @@ std::map<std::string, Estimate> MsLayers(const std::string& scene, const std::st
   return out;
 }
 
-TEST(MsBoundary, MsLayerMatchesOrdersAboveTwoOnAnIndexMatchedWideSlab) {
+// One cell of the index-matched wide slab: vrl_ms's ms layer per mode
+// against volpath's orders >= 3. The headline case (albedo 0.99: `none`
+// 3.2x) and both g at 0.9 are tests, one each so that ctest runs them side
+// by side; all six cells of the issue are configs/experiments/ms-boundary.json
+// (20 min).
+void CheckIndexMatchedSlab(double albedo, double g, int volpath_passes) {
   TempDir dir;
-  for (double g : {0.0, 0.7}) {
-    const std::string scene = Slab(0.9, g, "matched");
-    // volpath's orders >= 3 (min_order 3: the color layer).
-    const Rendered vp = Render(scene, "volpath", 250000, {{"min_order", "3"}}, 5);
-    const Estimate ref = ImageMean(vp.film, 0, 0);  // volpath's pixels are independent
-    const auto ms = MsLayers(scene, dir.str());
-    for (const auto& [mode, e] : ms)
-      std::cout << "albedo 0.9, g " << g << ", " << mode << ": ms " << e.mean << " +- " << e.se
-                << ", volpath " << ref.mean << " +- " << ref.se << ", ratio " << e.mean / ref.mean << "\n";
-    const double se = std::hypot(ms.at("halfspace").se, ref.se);
-    EXPECT_LT(se, 0.01 * ref.mean) << "g " << g << ": too noisy to be a test";
-    EXPECT_NEAR(ms.at("halfspace").mean, ref.mean, 0.03 * ref.mean + 4 * se) << "g " << g;
-    // The image rule alone keeps its own error (a half-space tracer puts it
-    // at +2.9 % at g = 0, -0.2 % at 0.7).
-    EXPECT_NEAR(ms.at("image").mean, ref.mean, 0.06 * ref.mean + 4 * std::hypot(ms.at("image").se, ref.se))
-        << "g " << g;
-    // The unbounded lookup is measurably off (+54 % at g = 0, +8 % at 0.7).
-    EXPECT_GT(ms.at("none").mean, ref.mean * 1.04 + 4 * std::hypot(ms.at("none").se, ref.se)) << "g " << g;
-  }
+  const std::string scene = Slab(albedo, g, "matched");
+  // volpath's orders >= 3 (min_order 3: the color layer).
+  const Rendered vp = Render(scene, "volpath", volpath_passes, {{"min_order", "3"}}, 5);
+  const Estimate ref = ImageMean(vp.film, 0, 0);  // volpath's pixels are independent
+  const auto ms = MsLayers(scene, dir.str());
+  for (const auto& [mode, e] : ms)
+    std::cout << "albedo " << albedo << ", g " << g << ", " << mode << ": ms " << e.mean << " +- " << e.se
+              << ", volpath " << ref.mean << " +- " << ref.se << ", ratio " << e.mean / ref.mean << "\n";
+  const double se = std::hypot(ms.at("halfspace").se, ref.se);
+  EXPECT_LT(se, 0.01 * ref.mean) << "too noisy to be a test";
+  EXPECT_NEAR(ms.at("halfspace").mean, ref.mean, 0.03 * ref.mean + 4 * se);
+  // The image rule alone keeps its own error (a half-space tracer puts it
+  // at +2.9 % at albedo 0.9, g = 0, -0.2 % at 0.7, +3.1 % at 0.99, g = 0).
+  EXPECT_NEAR(ms.at("image").mean, ref.mean, 0.06 * ref.mean + 4 * std::hypot(ms.at("image").se, ref.se));
+  // The unbounded lookup is measurably off (+54 % and +8 % at albedo 0.9,
+  // 3.2x at 0.99).
+  EXPECT_GT(ms.at("none").mean, ref.mean * 1.04 + 4 * std::hypot(ms.at("none").se, ref.se));
+}
+
+TEST(MsBoundary, MsLayerMatchesOrdersAboveTwoOnAnIndexMatchedWideSlabAlbedo09) {
+  CheckIndexMatchedSlab(0.9, 0.0, 250000);
+}
+
+TEST(MsBoundary, MsLayerMatchesOrdersAboveTwoOnAnIndexMatchedWideSlabAlbedo09G07) {
+  CheckIndexMatchedSlab(0.9, 0.7, 250000);
+}
+
+TEST(MsBoundary, MsLayerMatchesOrdersAboveTwoOnAnIndexMatchedWideSlabAlbedo099) {
+  // Paths 10x longer than at 0.9, variance per pass no larger: fewer passes.
+  CheckIndexMatchedSlab(0.99, 0.0, 50000);
 }
 
 // Behind IOR 1.5 (albedo 0.9, g 0) against vrl's orders >= 3 (volpath
