@@ -41,8 +41,11 @@ MsBoundaryContext MakeBoundaryContext(const Scene& scene, int medium_index, MsBo
     BoundaryModel& model = ctx.shapes[s];
     model.holds = true;
     for (int c = 0; c < 3; ++c) {
-      const double reduced = medium.sigma_t[c] - medium.sigma_s[c] * medium.g;  // sigma_t (1 - albedo g)
-      model.z_b[c] = reduced > 0 ? 2 * a / (3 * reduced) : 0.0;
+      // z_b = 2 A D in scene units; the half-space gain is relative to
+      // exactly this plane at A = 1, so both take it from one function.
+      const double sigma_t = medium.sigma_t[c];
+      model.z_b[c] =
+          sigma_t > 0 ? a * HalfspaceImageDistance(medium.sigma_s[c] / sigma_t, medium.g) / sigma_t : 0.0;
       if (mode == MsBoundary::kHalfspace && medium.sigma_s[c] > 0) {
         model.gain[size_t(c)] = tables ? tables->ForMedium(medium_index).Gain(ior, c) : nullptr;
         if (!model.gain[size_t(c)])
