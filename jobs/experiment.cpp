@@ -1,31 +1,15 @@
 #include "jobs/experiment.h"
 
-#include <unistd.h>
-
-#include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <ctime>
 #include <filesystem>
-#include <fstream>
-#include <set>
-#include <thread>
 
 #include <spdlog/spdlog.h>
-#include <xxhash.h>
 
 #include "engine/film/image_io.h"
-#include "engine/scene/scene.h"
 #include "engine/util/atomic_file.h"
 #include "engine/util/json_params.h"
-#include "engine/util/version.h"
-#include "integrators/registry.h"
+#include "jobs/experiment_state.h"
 #include "jobs/manifest.h"
-#include "jobs/metrics.h"
-#include "jobs/references.h"
 #include "jobs/render_job.h"
-#include "jobs/report.h"
 
 namespace haze {
 
@@ -44,364 +28,19 @@ std::string DefaultReferenceDir() {
   throw std::runtime_error("no reference cache directory: set HAZE_REFERENCE_DIR (HOME is not set either)");
 }
 
-namespace {
-
-std::string UtcNow() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
-std::string Hex64(uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
-// The first line of `path` that starts with `prefix`, after it; "" if none.
-std::string FieldOf(const char* path, const std::string& prefix) {
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind(prefix, 0) == 0) return line.substr(prefix.size());
-  return "";
-}
-
-json MachineJson() {
-  char host[256] = {};
-  gethostname(host, sizeof host - 1);
-  std::string cpu = FieldOf("/proc/cpuinfo", "model name\t: ");
-  std::string os = FieldOf("/etc/os-release", "PRETTY_NAME=");
-  if (os.size() >= 2 && os.front() == '"') os = os.substr(1, os.size() - 2);
-  return {{"hostname", host}, {"cores", std::thread::hardware_concurrency()}, {"cpu", cpu}, {"os", os}};
-}
-
-// JSON number, or null for NaN/Inf (JSON has no such numbers).
-json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-json MetricsJson(const LayerMetrics& m) {
-  return {{"mse", Num(m.mse)},
-          {"rel_mse", Num(m.rel_mse)},
-          {"smape", Num(m.smape)},
-          {"mape", Num(m.mape)},
-          {"bias", Num(m.bias)},
-          {"rel_bias", Num(m.rel_bias)},
-          {"nan_fraction", Num(m.nan_fraction)},
-          {"fireflies", m.fireflies},
-          {"pixels", m.pixels}};
-}
-
-// Pixels whose camera ray (through the pixel centre) first meets a shape that
-// holds a medium, or every pixel when the camera sits in one.
-std::vector<uint8_t> MediumMask(const Scene& scene) {
-  const Camera& cam = scene.camera;
-  std::vector<uint8_t> mask(size_t(cam.width) * size_t(cam.height), scene.camera_medium >= 0 ? 1 : 0);
-  if (scene.camera_medium >= 0) return mask;
-  for (int y = 0; y < cam.height; ++y)
-    for (int x = 0; x < cam.width; ++x) {
-      SurfaceHit hit;
-      if (scene.Intersect(cam.GenerateRay(x + 0.5, y + 0.5), &hit) && hit.shape >= 0 &&
-          scene.shapes[size_t(hit.shape)].interior_medium >= 0)
-        mask[size_t(y) * size_t(cam.width) + size_t(x)] = 1;
-    }
-  return mask;
-}
-
-// The reference's own noise in relMSE units: mean over the (masked, finite)
-// colour values of Var[ref mean] / (ref^2 + eps). Its expected share in every
-// measured relMSE and bias^2, so bias^2 is reported with it subtracted.
-double ReferenceRelVariance(const ImageFile& ref, const std::vector<uint8_t>& mask, double eps) {
-  const ImageLayer& b = FindLayer(ref, "color", "reference");
-  const ImageLayer& v = FindLayer(ref, "variance", "reference");
-  double sum = 0;
-  int64_t n = 0;
-  for (size_t p = 0; p < size_t(b.width) * size_t(b.height); ++p) {
-    if (!mask.empty() && !mask[p]) continue;
-    for (size_t c = 0; c < 3; ++c) {
-      const double y = b.rgb[3 * p + c], var = v.rgb[3 * p + c];
-      if (!std::isfinite(y) || !std::isfinite(var)) continue;
-      sum += var / (y * y + eps);
-      ++n;
-    }
-  }
-  return n > 0 ? sum / double(n) : 0;
-}
-
-// One reference per (scene, scene-sweep point): the jobs that share it.
-struct ScenePoint {
-  const ExperimentJob* job = nullptr;  // the first job of the point (its scene document)
-  uint64_t scene_hash = 0;
-  std::vector<uint8_t> mask;
-  std::string ref_key;
-  ImageFile reference;
-  double ref_rel_variance = 0;  // ReferenceRelVariance with the manifest's mask
-  json entry;
-};
-
-std::string PointId(const ExperimentJob& job) { return job.scene->id + json(job.scene_sweep).dump(); }
-
-std::string PointLabel(const ExperimentJob& job) {
-  std::string label = job.scene->id;
-  for (const auto& [k, v] : job.scene_sweep) label += " " + k + "=" + ValueText(v);
-  return label;
-}
-
-std::vector<std::string> MetricLayers(const Manifest& m, const ImageFile& reference) {
-  if (!m.metrics.layers.empty()) return m.metrics.layers;
-  std::vector<std::string> layers;
-  for (const ImageLayer& l : reference.layers)
-    if (l.name != "variance") layers.push_back(l.name);
-  return layers;
-}
-
-// Sum of the order layers for orders >= from (order.k ... order.<N>plus),
-// plus "ms" when `with_ms`: what a table method puts into orders >= m.
-ImageLayer OrdersFrom(const std::vector<ImageLayer>& image, int from, int buckets, bool with_ms) {
-  ImageLayer sum;
-  auto add = [&](const std::string& name) {
-    for (const ImageLayer& l : image)
-      if (l.name == name) {
-        if (sum.rgb.empty())
-          sum = l;
-        else
-          for (size_t i = 0; i < sum.rgb.size(); ++i) sum.rgb[i] += l.rgb[i];
-      }
-  };
-  for (int k = from; k < buckets; ++k) add("order." + std::to_string(k));
-  add("order." + std::to_string(buckets) + "plus");
-  if (with_ms) add("ms");
-  return sum;
-}
-
-json Measure(const std::vector<ImageLayer>& image, const ScenePoint& point, const Manifest& m,
-             const std::vector<std::string>& layers, int ms_order) {
-  MetricOptions options;
-  options.epsilon = m.metrics.epsilon;
-  options.firefly_k = m.metrics.firefly_k;
-  const std::vector<uint8_t> none;
-  json out = json::object();
-  for (const std::string& name : layers) {
-    const ImageLayer* a = nullptr;
-    for (const ImageLayer& l : image)
-      if (l.name == name) a = &l;
-    if (!a) continue;
-    const ImageLayer& b = FindLayer(point.reference, name, "reference " + point.ref_key);
-    out[name] = MetricsJson(ComputeMetrics(*a, b, m.metrics.mask == "medium" ? point.mask : none, options));
-  }
-  // A table method's "ms" layer mixes every order >= m, so no order layer of
-  // the reference matches it: compare orders >= m of both (ms included) under
-  // "orders>=m", the part whose bias the tables decide.
-  const bool has_ms =
-      std::any_of(image.begin(), image.end(), [](const ImageLayer& l) { return l.name == "ms"; });
-  if (has_ms && ms_order > 0 && ms_order <= m.order_layers) {
-    const ImageLayer a = OrdersFrom(image, ms_order, m.order_layers, true);
-    const ImageLayer b = OrdersFrom(point.reference.layers, ms_order, m.order_layers, false);
-    if (!a.rgb.empty() && !b.rgb.empty())
-      out["orders>=" + std::to_string(ms_order)] =
-          MetricsJson(ComputeMetrics(a, b, m.metrics.mask == "medium" ? point.mask : none, options));
-  }
-  return out;
-}
-
-json TimeToErrorJson(const json& sidecar, const std::vector<double>& thresholds) {
-  std::vector<std::pair<double, double>> curve;
-  auto add = [&](const json& c) {
-    const json* e =
-        c.contains("metrics") && c["metrics"].contains("color") ? &c["metrics"]["color"]["rel_mse"] : nullptr;
-    if (e && e->is_number()) curve.emplace_back(c.at("seconds").get<double>(), e->get<double>());
-  };
-  for (const json& c : sidecar.value("checkpoints", json::array())) add(c);
-  if (sidecar.contains("final")) add(sidecar["final"]);
-  json out = json::object();
-  for (double t : thresholds) {
-    const auto reached = TimeToError(curve, t);
-    out[ValueText(json(t))] = reached ? json(*reached) : json(nullptr);
-  }
-  return out;
-}
-
-std::string JobHash(const ExperimentJob& job, const Manifest& m, const ScenePoint& point) {
-  const json identity = {
-      {"scene_hash", point.scene_hash},
-      {"integrator", job.method->integrator},
-      {"params", job.params},
-      {"seed", job.seed},
-      {"passes", m.budget.passes},
-      {"seconds", m.budget.seconds},
-      {"charge_tables", m.charge_tables},
-      {"cp_seconds", m.checkpoints.seconds},
-      {"cp_passes", m.checkpoints.passes},
-      {"reference", point.ref_key},
-      {"order_layers", m.order_layers},
-      {"metrics", {m.metrics.layers, m.metrics.mask, m.metrics.epsilon, m.metrics.firefly_k}},
-      {"version", kVersion}};
-  const std::string s = identity.dump();
-  return Hex64(XXH64(s.data(), s.size(), 0));
-}
-
-json JobEntry(const ExperimentJob& job, const std::string& status, const json& sidecar,
-              const std::string& ref_key, const Manifest& m) {
-  json sweep = json::object();
-  for (const auto& [k, v] : job.scene_sweep) sweep[k] = v;
-  for (const auto& [k, v] : job.method_sweep) sweep[k] = v;
-  const std::string dir = "jobs/" + job.id;
-  json e = {{"id", job.id},
-            {"scene", job.scene->id},
-            {"method", job.method->id},
-            {"integrator", job.method->integrator},
-            {"seed", job.seed},
-            {"sweep", sweep},
-            {"scene_sweep", json(job.scene_sweep)},
-            {"method_sweep", json(job.method_sweep)},
-            {"params", job.params_json},
-            {"status", status},
-            {"dir", dir},
-            {"image", dir + "/image.exr"},
-            {"preview", dir + "/image.png"},
-            {"reference", ref_key}};
-  if (sidecar.is_object()) {
-    if (sidecar.contains("params")) e["params"] = sidecar["params"];
-    if (sidecar.contains("error")) e["error"] = sidecar["error"];
-    for (const char* k : {"passes", "cpu_seconds", "table_seconds", "tables", "render_budget_seconds",
-                          "discarded_samples", "checkpoints", "final"})
-      if (sidecar.contains(k)) e[k] = sidecar[k];
-    if (sidecar.contains("wall_seconds")) e["render_seconds"] = sidecar["wall_seconds"];
-    if (status == "done") e["time_to_error"] = TimeToErrorJson(sidecar, m.metrics.thresholds);
-  }
-  return e;
-}
-
-json ReadSidecar(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) return nullptr;
-  try {
-    return json::parse(in);
-  } catch (const std::exception&) {
-    return nullptr;
-  }
-}
-
-// Bias^2 / variance of every group of jobs that differ only by seed and are all done.
-json GroupEntries(const std::vector<ExperimentJob>& jobs, const std::vector<json>& entries,
-                  const std::map<std::string, ScenePoint>& points, const fs::path& dir, const Manifest& m,
-                  std::map<std::string, json>& cache) {
-  std::map<std::string, std::vector<size_t>> groups;
-  std::vector<std::string> order;
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    const std::string key = jobs[i].scene->id + "|" + jobs[i].method->id + "|" + entries[i]["sweep"].dump();
-    if (!groups.count(key)) order.push_back(key);
-    groups[key].push_back(i);
-  }
-  json out = json::array();
-  for (const std::string& key : order) {
-    const std::vector<size_t>& members = groups[key];
-    const ExperimentJob& first = jobs[members[0]];
-    json g = {
-        {"scene", first.scene->id}, {"method", first.method->id}, {"sweep", entries[members[0]]["sweep"]}};
-    json seeds = json::array(), ids = json::array();
-    bool all_done = true;
-    for (size_t i : members) {
-      seeds.push_back(jobs[i].seed);
-      ids.push_back(jobs[i].id);
-      all_done &= entries[i]["status"] == "done";
-    }
-    g["seeds"] = seeds;
-    g["jobs"] = ids;
-    if (all_done && members.size() >= 2) {
-      if (!cache.count(key)) {
-        const ScenePoint& point = points.at(PointId(first));
-        std::vector<ImageFile> images;
-        for (size_t i : members) images.push_back(ReadExr(dir / entries[i]["image"].get<std::string>()));
-        MetricOptions options;
-        options.epsilon = m.metrics.epsilon;
-        const std::vector<uint8_t> none;
-        json metrics = json::object();
-        for (const std::string& layer : MetricLayers(m, point.reference)) {
-          std::vector<const ImageLayer*> layers;
-          for (const ImageFile& f : images) layers.push_back(&FindLayer(f, layer, "job image"));
-          const SeedStatistics s =
-              ComputeSeedStatistics(layers, FindLayer(point.reference, layer, "reference"),
-                                    m.metrics.mask == "medium" ? point.mask : none, options);
-          metrics[layer] = {{"rel_mse", Num(s.rel_mse)},
-                            {"bias2", Num(s.bias2)},
-                            {"variance", Num(s.variance)},
-                            {"seeds", s.seeds}};
-          if (layer == "color") {  // the reference's noise is not the method's bias
-            metrics[layer]["bias2_raw"] = Num(s.bias2);
-            metrics[layer]["bias2"] = Num(s.bias2 - point.ref_rel_variance);
-            metrics[layer]["reference_variance"] = Num(point.ref_rel_variance);
-          }
-        }
-        cache[key] = metrics;
-      }
-      g["metrics"] = cache[key];
-    }
-    out.push_back(g);
-  }
-  return out;
-}
-
-void CopyAtomically(const fs::path& from, const fs::path& to) {
-  WriteFileAtomically(
-      to, [&](const fs::path& tmp) { fs::copy_file(from, tmp, fs::copy_options::overwrite_existing); });
-}
-
-std::string BudgetText(const RenderBudget& b) {
-  return b.passes > 0 ? std::to_string(b.passes) + " passes" : json(b.seconds).dump() + " s";
-}
-
-}  // namespace
-
 ExperimentSummary RunExperiment(const ExperimentOptions& o) {
   const Manifest m = LoadManifest(o.manifest_path);
-  const std::vector<ExperimentJob> jobs = ExpandManifest(m, o.only);
+  std::vector<ExperimentJob> jobs = ExpandManifest(m, o.only);
   if (jobs.empty()) throw InputError(m.file, "", "no job matches --only \"" + o.only + "\"");
   const std::string ref_dir = o.reference_dir.empty() ? DefaultReferenceDir() : o.reference_dir;
   const fs::path dir = o.output_dir.empty() ? fs::path("results") / m.name : fs::path(o.output_dir);
-
-  // The scene points, their hashes and masks (each scene document is parsed once more here).
-  std::map<std::string, ScenePoint> points;
-  std::vector<std::string> point_order;
-  for (const ExperimentJob& job : jobs) {
-    const std::string id = PointId(job);
-    if (points.count(id)) continue;
-    ScenePoint p;
-    p.job = &job;
-    const auto scene = ParseScene(job.scene_json, job.scene->file, job.scene_base_dir);
-    p.scene_hash = scene->hash;
-    if (m.metrics.mask == "medium") p.mask = MediumMask(*scene);
-    ReferenceRequest rr{&job.scene_json, job.scene->file, job.scene_base_dir,
-                        p.scene_hash,    &m.reference,    m.order_layers};
-    p.ref_key = ReferenceKey(rr);
-    points[id] = std::move(p);
-    point_order.push_back(id);
-  }
+  ExperimentState state(m, std::move(jobs), dir);
 
   ExperimentSummary summary;
-  summary.jobs = int(jobs.size());
+  summary.jobs = int(state.jobs().size());
   summary.results_dir = dir.string();
   if (o.dry_run) {
-    double seconds = 0;
-    int64_t passes = 0;
-    std::printf("%zu jobs -> %s\n", jobs.size(), dir.string().c_str());
-    for (const ExperimentJob& job : jobs)
-      std::printf("  %-48s %-10s %s\n", job.id.c_str(), job.method->integrator.c_str(),
-                  BudgetText(m.budget).c_str());
-    seconds += m.budget.seconds * double(jobs.size());
-    passes += m.budget.passes * int64_t(jobs.size());
-    int missing = 0;
-    for (const std::string& id : point_order) {
-      const ScenePoint& p = points[id];
-      const bool cached = HasReference(ref_dir, p.ref_key);
-      missing += cached ? 0 : 1;
-      std::printf("  reference %s for %s: %s\n", p.ref_key.c_str(), PointLabel(*p.job).c_str(),
-                  cached ? "cached" : ("to render, " + BudgetText(m.reference.budget)).c_str());
-    }
-    seconds += m.reference.budget.seconds * missing;
-    passes += m.reference.budget.passes * missing;
-    std::printf("total budget: %s%s%s\n", seconds > 0 ? (json(seconds).dump() + " s").c_str() : "",
-                seconds > 0 && passes > 0 ? " + " : "",
-                passes > 0 ? (std::to_string(passes) + " passes").c_str() : "");
+    state.PrintPlan(ref_dir);
     return summary;
   }
 
@@ -409,153 +48,44 @@ ExperimentSummary RunExperiment(const ExperimentOptions& o) {
   if (fs::exists(results_path) && !o.resume)
     throw std::runtime_error(
         dir.string() + " holds the results of an earlier run: pass --resume to continue it, or -o elsewhere");
-  if (o.resume && fs::exists(dir)) {
-    // Temporary files of writes a kill interrupted: never results, only litter.
-    std::vector<fs::path> stale;
-    for (const auto& e : fs::recursive_directory_iterator(dir))
-      if (e.is_regular_file() && e.path().filename().string().find(".tmp-") != std::string::npos)
-        stale.push_back(e.path());
-    for (const fs::path& p : stale) fs::remove(p);
-  }
+  if (o.resume && fs::exists(dir)) RemoveStaleTemporaries(dir);
   fs::create_directories(dir / "jobs");
   WriteTextAtomically(dir / "manifest.json", m.json.dump(2) + "\n");
+  state.BeginResults(o.resume);
 
-  json results = {
-      {"format", "haze-results-1"},
-      {"name", m.name},
-      {"description", m.description},
-      {"haze_version", kVersion},
-      {"manifest_file", fs::absolute(m.file).string()},
-      {"manifest", m.json},
-      {"started_at", UtcNow()},
-      {"machine", MachineJson()},
-      {"budget",
-       {{"seconds", m.budget.seconds}, {"passes", m.budget.passes}, {"charge_tables", m.charge_tables}}},
-      {"thresholds", m.metrics.thresholds},
-      {"mask", m.metrics.mask},
-      {"epsilon", m.metrics.epsilon},
-      {"tables", json::array()},
-      {"references", json::array()}};
-  if (o.resume && fs::exists(results_path)) {
-    const json old = ReadSidecar(results_path);
-    if (old.is_object() && old.contains("started_at")) results["started_at"] = old["started_at"];
+  if (!state.LoadReferences(ref_dir, o.threads, o.progress, o.cancel)) {
+    summary.interrupted = true;
+    state.WriteResults(true);
+    return summary;
   }
-
-  std::vector<json> entries;
-  for (const ExperimentJob& job : jobs)
-    entries.push_back(JobEntry(job, "pending", nullptr, points[PointId(job)].ref_key, m));
-  std::map<std::string, json> group_cache;
-  // results.json after every job; the report (heavier: it embeds images) at
-  // most every few seconds while jobs run, and always at the end.
-  auto last_report = std::chrono::steady_clock::now() - std::chrono::hours(1);
-  auto write_results = [&](bool final_write) {
-    results["updated_at"] = UtcNow();
-    results["jobs"] = entries;
-    // The tables stage of each job that has one (built, or loaded from the
-    // cache a previous job filled), timed apart from its render.
-    results["tables"] = json::array();
-    for (const json& e : entries)
-      if (e.contains("tables"))
-        results["tables"].push_back({{"job", e["id"]},
-                                     {"seconds", e.value("table_seconds", 0.0)},
-                                     {"built", e["tables"].value("built", 0)},
-                                     {"from_cache", e["tables"].value("from_cache", 0)}});
-    results["groups"] = GroupEntries(jobs, entries, points, dir, m, group_cache);
-    WriteTextAtomically(results_path, results.dump(2) + "\n");
-    const auto now = std::chrono::steady_clock::now();
-    if (!final_write && now - last_report < std::chrono::seconds(10)) return;
-    last_report = now;
-    try {
-      WriteReport(dir);
-    } catch (const std::exception& e) {
-      spdlog::warn("report not written: {}", e.what());
-    }
-  };
-
-  // References first: every job of a point is measured against the same image.
-  for (const std::string& id : point_order) {
-    ScenePoint& p = points[id];
-    const ExperimentJob& job = *p.job;
-    ReferenceRequest rr{&job.scene_json, job.scene->file, job.scene_base_dir,
-                        p.scene_hash,    &m.reference,    m.order_layers};
-    const ReferenceImage ref = GetOrRenderReference(rr, ref_dir, o.threads, o.progress, o.cancel);
-    if (ref.key.empty()) {
-      summary.interrupted = true;
-      write_results(true);
-      return summary;
-    }
-    const std::string local = "references/" + ref.key;
-    CopyAtomically(ref.exr_path, dir / (local + ".exr"));
-    if (fs::exists(ref.png_path)) CopyAtomically(ref.png_path, dir / (local + ".png"));
-    p.reference = ReadExr(dir / (local + ".exr"));
-    p.ref_rel_variance = ReferenceRelVariance(
-        p.reference, m.metrics.mask == "medium" ? p.mask : std::vector<uint8_t>{}, m.metrics.epsilon);
-    p.entry = {{"key", ref.key},
-               {"scene", job.scene->id},
-               {"sweep", json(job.scene_sweep)},
-               {"image", local + ".exr"},
-               {"preview", local + ".png"},
-               {"integrator", m.reference.integrator},
-               {"params", ref.sidecar.value("params", json::object())},
-               {"passes", ref.sidecar.value("passes", 0)},
-               {"render_seconds", ref.sidecar.value("wall_seconds", 0.0)},
-               {"rel_variance", Num(p.ref_rel_variance)},
-               {"from_cache", ref.from_cache}};
-    results["references"].push_back(p.entry);
-  }
-  if (results.contains("metric_layers") == false)
-    results["metric_layers"] = MetricLayers(m, points[point_order[0]].reference);
 
   // Finished jobs of an earlier run (same definition) are kept.
-  std::vector<std::string> hashes(jobs.size());
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    hashes[i] = JobHash(jobs[i], m, points[PointId(jobs[i])]);
-    const json sidecar = ReadSidecar(dir / "jobs" / jobs[i].id / "image.json");
+  const size_t n = state.jobs().size();
+  for (size_t i = 0; i < n; ++i) {
+    const json sidecar = ReadJsonOrNull(dir / "jobs" / state.jobs()[i].id / "image.json");
     if (o.resume && sidecar.is_object() && sidecar.value("complete", false) &&
-        sidecar.value("job_hash", "") == hashes[i]) {
-      entries[i] = JobEntry(jobs[i], "done", sidecar, points[PointId(jobs[i])].ref_key, m);
+        sidecar.value("job_hash", "") == state.JobHash(i)) {
+      state.SetJob(i, "done", sidecar);
       ++summary.skipped;
     }
   }
-  write_results(false);
+  state.WriteResults(false);
 
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    if (entries[i]["status"] == "done") continue;
-    const ExperimentJob& job = jobs[i];
-    const ScenePoint& point = points[PointId(job)];
+  for (size_t i = 0; i < n; ++i) {
+    if (state.JobDone(i)) continue;
+    const ExperimentJob& job = state.jobs()[i];
     const fs::path job_dir = dir / "jobs" / job.id;
     fs::remove_all(job_dir);  // an unfinished job restarts from scratch
-    spdlog::info("job {}/{}: {}", i + 1, jobs.size(), job.id);
-
-    const std::vector<std::string> layers = MetricLayers(m, point.reference);
-    RenderRequest req;
-    req.scene_path = job.scene->file;
-    req.scene_json = &job.scene_json;
-    req.scene_base_dir = job.scene_base_dir;
-    req.integrator = job.method->integrator;
-    req.params = job.params;
-    req.budget = m.budget;
-    req.charge_tables = m.charge_tables;
-    req.seed = job.seed;
-    req.threads = o.threads;
-    req.order_layers = m.order_layers;
+    spdlog::info("job {}/{}: {}", i + 1, n, job.id);
+    RenderRequest req = JobRequest(state, i, o.threads, o.progress, o.cancel);
     req.output = (job_dir / "image.exr").string();
-    req.checkpoint_seconds = m.checkpoints.seconds;
-    req.checkpoint_passes = m.checkpoints.passes;
-    req.progress = o.progress;
-    req.cancel = o.cancel;
-    req.sidecar_extra = {{"job_id", job.id}, {"job_hash", hashes[i]}, {"reference_key", point.ref_key}};
-    const IntegratorEntry& entry = FindIntegrator(job.method->integrator);
-    const int ms_order = entry.uses_ms_tables ? ResolveParams(entry, job.params).Int("ms_order") : 0;
     req.measure = [&](const Film& film, const PipelineStats& s, bool final) {
-      ImageFile image;
-      image.layers = film.ToImageLayers();
-      if (m.checkpoints.snapshots && !final)  // the final image is image.exr
+      if (m.checkpoints.snapshots && !final) {  // the final image is image.exr
+        ImageFile image;
+        image.layers = film.ToImageLayers();
         WriteExr(job_dir / ("checkpoint." + std::to_string(s.passes) + ".exr"), image);
-      return json{{"seconds", s.render_seconds},
-                  {"cpu_seconds", s.cpu_seconds},
-                  {"passes", s.passes},
-                  {"metrics", Measure(image.layers, point, m, layers, ms_order)}};
+      }
+      return state.Measure(i, film, s.render_seconds, s.cpu_seconds);
     };
     try {
       const RenderResult r = RunRender(req);
@@ -563,17 +93,50 @@ ExperimentSummary RunExperiment(const ExperimentOptions& o) {
         summary.interrupted = true;
         break;
       }
-      entries[i] = JobEntry(job, "done", r.sidecar, point.ref_key, m);
+      state.SetJob(i, "done", r.sidecar);
       ++summary.done;
     } catch (const std::exception& e) {
       spdlog::error("job {} failed: {}", job.id, e.what());
-      entries[i] = JobEntry(job, "failed", json{{"error", e.what()}}, point.ref_key, m);
+      state.SetJob(i, "failed", json{{"error", e.what()}});
       ++summary.failed;
     }
-    write_results(false);
+    state.WriteResults(false);
   }
-  write_results(true);
+  state.WriteResults(true);
   return summary;
+}
+
+void RemoveStaleTemporaries(const fs::path& dir) {
+  // Temporary files of writes a kill interrupted: never results, only litter.
+  std::vector<fs::path> stale;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file() && e.path().filename().string().find(".tmp-") != std::string::npos)
+      stale.push_back(e.path());
+  for (const fs::path& p : stale) fs::remove(p);
+}
+
+RenderRequest JobRequest(const ExperimentState& state, size_t i, int threads, bool progress,
+                         const std::atomic<bool>* cancel) {
+  const Manifest& m = state.manifest();
+  const ExperimentJob& job = state.jobs()[i];
+  RenderRequest req;
+  req.scene_path = job.scene->file;
+  req.scene_json = &job.scene_json;
+  req.scene_base_dir = job.scene_base_dir;
+  req.integrator = job.method->integrator;
+  req.params = job.params;
+  req.budget = m.budget;
+  req.charge_tables = m.charge_tables;
+  req.seed = job.seed;
+  req.threads = threads;
+  req.order_layers = m.order_layers;
+  req.checkpoint_seconds = m.checkpoints.seconds;
+  req.checkpoint_passes = m.checkpoints.passes;
+  req.progress = progress;
+  req.cancel = cancel;
+  req.sidecar_extra = {
+      {"job_id", job.id}, {"job_hash", state.JobHash(i)}, {"reference_key", state.PointOf(i).ref_key}};
+  return req;
 }
 
 }  // namespace haze

@@ -7,6 +7,8 @@
 #pragma once
 
 #include <atomic>
+#include <cstddef>
+#include <filesystem>
 #include <string>
 
 namespace haze {
@@ -31,6 +33,17 @@ struct ExperimentSummary {
 
 /// Throws InputError for a bad manifest before anything renders.
 ExperimentSummary RunExperiment(const ExperimentOptions& options);
+
+class ExperimentState;
+struct RenderRequest;
+
+/// The render request of job i as `haze run` makes it (budget, checkpoint
+/// schedules, identity in the sidecar); the caller sets output and measure.
+RenderRequest JobRequest(const ExperimentState& state, size_t job, int threads, bool progress,
+                         const std::atomic<bool>* cancel);
+
+/// Removes the temporary files of atomic writes a kill interrupted under dir.
+void RemoveStaleTemporaries(const std::filesystem::path& dir);
 
 /// $HAZE_REFERENCE_DIR, else $XDG_CACHE_HOME/haze/references, else ~/.cache/haze/references.
 std::string DefaultReferenceDir();

@@ -1,6 +1,7 @@
 #include "engine/film/film.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace haze {
@@ -37,18 +38,24 @@ int64_t PassImage::Discarded() const {
 
 Film::Film(const FilmLayout& layout)
     : layout_(layout),
-      sum_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3, 0.0),
-      sum_sq_(sum_.size(), 0.0) {}
+      sum_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3, ExactSums::Of::kValues),
+      sum_sq_(sum_.size(), ExactSums::Of::kSquares) {}
 
 void Film::AddPass(const PassImage& pass) {
   const size_t n = sum_.size();
   const float* v = pass.Layer(0);
+  int64_t overflowed = 0;  // finite contributions whose float pixel sum overflowed
   for (size_t i = 0; i < n; ++i) {
-    const double x = v[i];
-    sum_[i] += x;
-    sum_sq_[i] += x * x;
+    const float x = v[i];
+    if (x == 0.0f) continue;
+    if (!std::isfinite(x)) {
+      ++overflowed;
+      continue;
+    }
+    sum_.Add(i, x);
+    sum_sq_.Add(i, x);
   }
-  discarded_ += pass.Discarded();
+  discarded_ += pass.Discarded() + overflowed;
   ++passes_;
 }
 
@@ -56,18 +63,37 @@ void Film::Merge(const Film& other) {
   if (other.layout_.num_layers() != layout_.num_layers() ||
       other.layout_.num_pixels() != layout_.num_pixels())
     throw std::invalid_argument("cannot merge films of different layouts");
-  for (size_t i = 0; i < sum_.size(); ++i) {
-    sum_[i] += other.sum_[i];
-    sum_sq_[i] += other.sum_sq_[i];
-  }
+  sum_.Merge(other.sum_);
+  sum_sq_.Merge(other.sum_sq_);
   passes_ += other.passes_;
   discarded_ += other.discarded_;
+}
+
+Film Film::FromState(const FilmLayout& layout, int64_t passes, int64_t discarded, ExactSums sums,
+                     ExactSums squares) {
+  Film film(layout);
+  if (sums.size() != film.sum_.size() || squares.size() != film.sum_sq_.size() ||
+      sums.of() != ExactSums::Of::kValues || squares.of() != ExactSums::Of::kSquares)
+    throw std::invalid_argument("film state does not fit its layout");
+  if (passes < 0 || discarded < 0) throw std::invalid_argument("film state: negative pass or discard count");
+  film.passes_ = passes;
+  film.discarded_ = discarded;
+  film.sum_ = std::move(sums);
+  film.sum_sq_ = std::move(squares);
+  return film;
+}
+
+bool Film::SameState(const Film& o) const {
+  return layout_.width() == o.layout_.width() && layout_.height() == o.layout_.height() &&
+         layout_.order_buckets() == o.layout_.order_buckets() &&
+         layout_.has_ms_layer() == o.layout_.has_ms_layer() && passes_ == o.passes_ &&
+         discarded_ == o.discarded_ && sum_ == o.sum_ && sum_sq_ == o.sum_sq_;
 }
 
 RGB Film::Mean(int layer, int pixel) const {
   if (passes_ == 0) return RGB(0);
   const size_t base = (size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3;
-  return RGB(sum_[base], sum_[base + 1], sum_[base + 2]) / double(passes_);
+  return RGB(sum_.Value(base), sum_.Value(base + 1), sum_.Value(base + 2)) / double(passes_);
 }
 
 RGB Film::VarianceOfMean(int layer, int pixel) const {
@@ -76,8 +102,8 @@ RGB Film::VarianceOfMean(int layer, int pixel) const {
   const size_t base = (size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3;
   RGB out;
   for (int c = 0; c < 3; ++c) {
-    const double mean = sum_[base + size_t(c)] / n;
-    const double sample_var = std::max(0.0, (sum_sq_[base + size_t(c)] - n * mean * mean) / (n - 1.0));
+    const double mean = sum_.Value(base + size_t(c)) / n;
+    const double sample_var = std::max(0.0, (sum_sq_.Value(base + size_t(c)) - n * mean * mean) / (n - 1.0));
     out[c] = sample_var / n;
   }
   return out;

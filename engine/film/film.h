@@ -1,6 +1,10 @@
 // Film: per pixel and per layer, the sum and sum of squares of the per-pass
 // pixel estimates, and the number of passes accumulated.
 //
+// The sums are exact (exact_sum.h): the film of a set of passes is the same
+// bits however the passes were grouped, so shards merge bitwise into the
+// film of the unsplit job.
+//
 // One pass contributes one estimate per pixel (a camera sample, the splats
 // of that pass's light paths, or both), so the variance of the mean follows
 // from passes alone and works the same for gathering and splatting methods.
@@ -16,6 +20,7 @@
 #include <vector>
 
 #include "engine/core/rgb.h"
+#include "engine/film/exact_sum.h"
 #include "engine/film/image_io.h"
 
 namespace haze {
@@ -97,11 +102,22 @@ class Film {
   const FilmLayout& layout() const { return layout_; }
   int64_t passes() const { return passes_; }
 
-  /// Adds one pass. Order of calls fixes the floating-point result, so
-  /// callers accumulate passes in pass-index order.
+  /// Adds one pass. The sums are exact, so the order of calls does not
+  /// change the result (the pipeline keeps pass order all the same).
   void AddPass(const PassImage& pass);
-  /// Adds another film's sums (shard merge); exact when both hold disjoint passes.
+  /// Adds another film's passes (shard merge): the result is bitwise the film
+  /// that accumulated both sets of passes itself.
   void Merge(const Film& other);
+
+  /// The exact state, for film files (film_file.h).
+  const ExactSums& sums() const { return sum_; }
+  const ExactSums& squares() const { return sum_sq_; }
+  /// A film from a stored state; throws std::invalid_argument when the sums
+  /// do not fit the layout.
+  static Film FromState(const FilmLayout& layout, int64_t passes, int64_t discarded, ExactSums sums,
+                        ExactSums squares);
+  /// Same layout, passes, discarded count and sums, bit for bit.
+  bool SameState(const Film& other) const;
 
   /// Non-finite contributions the passes discarded (see PassImage).
   int64_t discarded() const { return discarded_; }
@@ -118,7 +134,7 @@ class Film {
   FilmLayout layout_;
   int64_t passes_ = 0;
   int64_t discarded_ = 0;
-  std::vector<double> sum_, sum_sq_;  // [layer][pixel][channel]
+  ExactSums sum_, sum_sq_;  // [layer][pixel][channel]
 };
 
 }  // namespace haze

@@ -1,0 +1,206 @@
+#include "engine/film/film_file.h"
+
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <bit>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+#include <vector>
+
+#include "engine/util/atomic_file.h"
+#include "engine/util/version.h"
+
+namespace haze {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+static_assert(std::endian::native == std::endian::little, "film files are written little-endian");
+
+// Films are mostly zero high bytes and empty tops: level 3 packs them well at
+// hundreds of MB/s, so a shard's checkpoints stay cheap to write.
+constexpr int kZstdLevel = 3;
+constexpr size_t kMaxHeaderBytes = 1 << 20;
+constexpr const char* kHeaderChecksumKey = "header_xxh64";
+
+std::string Hex64(uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+uint64_t Hash(const void* data, size_t size) { return XXH64(data, size, 0); }
+
+[[noreturn]] void Fail(const fs::path& path, const std::string& what) {
+  throw std::runtime_error(path.string() + ": " + what);
+}
+
+uint64_t HeaderChecksum(json header) {
+  header.erase(kHeaderChecksumKey);
+  const std::string s = header.dump();
+  return Hash(s.data(), s.size());
+}
+
+template <typename T>
+void Append(std::vector<uint8_t>& out, const std::vector<T>& v) {
+  const size_t at = out.size();
+  out.resize(at + v.size() * sizeof(T));
+  if (!v.empty()) std::memcpy(out.data() + at, v.data(), v.size() * sizeof(T));
+}
+
+template <typename T>
+std::vector<T> Take(const std::vector<uint8_t>& raw, size_t& at, size_t count, const fs::path& path) {
+  if (raw.size() - at < count * sizeof(T)) Fail(path, "payload too short for its layout");
+  std::vector<T> v(count);
+  if (count) std::memcpy(v.data(), raw.data() + at, count * sizeof(T));
+  at += count * sizeof(T);
+  return v;
+}
+
+struct Header {
+  json j;
+  int64_t payload_offset = 0;
+};
+
+Header ReadHeader(std::ifstream& in, const fs::path& path) {
+  const size_t magic_size = std::strlen(kFilmFileMagic);
+  std::string magic(magic_size, '\0');
+  in.read(magic.data(), std::streamsize(magic_size));
+  if (in.gcount() != std::streamsize(magic_size) || magic != kFilmFileMagic)
+    Fail(path, "not a haze film file (bad magic)");
+  std::string line;
+  for (char c; in.get(c) && c != '\n';) {
+    line.push_back(c);
+    if (line.size() > kMaxHeaderBytes) Fail(path, "header line too long");
+  }
+  if (!in) Fail(path, "truncated header");
+  Header h;
+  try {
+    h.j = json::parse(line);
+  } catch (const std::exception& e) {
+    Fail(path, std::string("header is not JSON: ") + e.what());
+  }
+  if (!h.j.is_object() || !h.j.contains(kHeaderChecksumKey) || !h.j[kHeaderChecksumKey].is_string() ||
+      h.j[kHeaderChecksumKey].get<std::string>() != Hex64(HeaderChecksum(h.j)))
+    Fail(path, "header checksum mismatch: the file is corrupt");
+  if (h.j.value("format_version", 0) != kFilmFormatVersion)
+    Fail(path, "film format version " + h.j.value("format_version", json(nullptr)).dump() + ", this haze reads " +
+                   std::to_string(kFilmFormatVersion));
+  h.payload_offset = int64_t(magic_size + line.size() + 1);
+  return h;
+}
+
+}  // namespace
+
+void WriteFilmFile(const fs::path& path, const Film& film, const json& meta) {
+  std::vector<uint8_t> raw;
+  for (const ExactSums* s : {&film.sums(), &film.squares()}) {
+    Append(raw, s->tops());
+    Append(raw, s->bins());
+  }
+  std::vector<char> packed(ZSTD_compressBound(raw.size()));
+  const size_t packed_size = ZSTD_compress(packed.data(), packed.size(), raw.data(), raw.size(), kZstdLevel);
+  if (ZSTD_isError(packed_size)) Fail(path, std::string("zstd compression failed: ") + ZSTD_getErrorName(packed_size));
+  packed.resize(packed_size);
+
+  const FilmLayout& l = film.layout();
+  json header = {{"format_version", kFilmFormatVersion},
+                 {"haze_version", kVersion},
+                 {"layout",
+                  {{"width", l.width()},
+                   {"height", l.height()},
+                   {"order_buckets", l.order_buckets()},
+                   {"ms_layer", l.has_ms_layer()}}},
+                 {"passes", film.passes()},
+                 {"discarded", film.discarded()},
+                 {"meta", meta.is_null() ? json::object() : meta},
+                 {"payload",
+                  {{"compression", "zstd"},
+                   {"compressed_bytes", packed.size()},
+                   {"uncompressed_bytes", raw.size()},
+                   {"xxh64", Hex64(Hash(raw.data(), raw.size()))},
+                   {"compressed_xxh64", Hex64(Hash(packed.data(), packed.size()))}}}};
+  header[kHeaderChecksumKey] = Hex64(HeaderChecksum(header));
+  const std::string head = std::string(kFilmFileMagic) + header.dump() + "\n";
+  WriteFileAtomically(path, [&](const fs::path& tmp) {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) Fail(tmp, "cannot open for writing");
+    out.write(head.data(), std::streamsize(head.size()));
+    out.write(packed.data(), std::streamsize(packed.size()));
+    out.flush();
+    if (!out) Fail(tmp, "write error");  // a full disk fails here, not as a short file
+  });
+}
+
+json ReadFilmFileMeta(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) Fail(path, "cannot open film file");
+  return ReadHeader(in, path).j.value("meta", json::object());
+}
+
+FilmFile ReadFilmFile(const fs::path& path) {
+  std::error_code ec;
+  const auto file_bytes = fs::file_size(path, ec);
+  if (ec) Fail(path, "cannot read film file: " + ec.message());
+  std::ifstream in(path, std::ios::binary);
+  if (!in) Fail(path, "cannot open film file");
+  const Header h = ReadHeader(in, path);
+  FilmLayout layout;
+  int64_t passes = 0, discarded = 0, compressed = 0, uncompressed = 0;
+  std::string xxh, compressed_xxh;
+  try {
+    const json& l = h.j.at("layout");
+    layout = FilmLayout(l.at("width").get<int>(), l.at("height").get<int>(), l.at("order_buckets").get<int>(),
+                        l.at("ms_layer").get<bool>());
+    passes = h.j.at("passes").get<int64_t>();
+    discarded = h.j.at("discarded").get<int64_t>();
+    const json& p = h.j.at("payload");
+    compressed = p.at("compressed_bytes").get<int64_t>();
+    uncompressed = p.at("uncompressed_bytes").get<int64_t>();
+    xxh = p.at("xxh64").get<std::string>();
+    compressed_xxh = p.at("compressed_xxh64").get<std::string>();
+  } catch (const std::exception& e) {
+    Fail(path, std::string("bad header: ") + e.what());
+  }
+  const int64_t available = int64_t(file_bytes) - h.payload_offset;
+  if (available != compressed)
+    Fail(path, "payload is " + std::to_string(available) + " bytes, header says " + std::to_string(compressed) +
+                   (available < compressed ? " (truncated)" : ""));
+  std::vector<char> packed(static_cast<size_t>(compressed));
+  in.read(packed.data(), std::streamsize(packed.size()));
+  if (in.gcount() != std::streamsize(packed.size())) Fail(path, "truncated payload (short read)");
+  if (Hex64(Hash(packed.data(), packed.size())) != compressed_xxh)
+    Fail(path, "checksum mismatch in the compressed payload: the file is corrupt");
+  const size_t values = size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3;
+  const size_t expected = 2 * values * (sizeof(int32_t) + ExactSums::kBins * sizeof(int64_t));
+  if (uint64_t(uncompressed) != expected)
+    Fail(path, "payload of " + std::to_string(uncompressed) + " bytes does not fit the layout (" +
+                   std::to_string(expected) + ")");
+  if (ZSTD_getFrameContentSize(packed.data(), packed.size()) != static_cast<unsigned long long>(uncompressed))
+    Fail(path, "zstd frame size does not match the header");
+  std::vector<uint8_t> raw(expected);
+  const size_t n = ZSTD_decompress(raw.data(), raw.size(), packed.data(), packed.size());
+  if (ZSTD_isError(n) || n != raw.size()) Fail(path, "zstd: cannot decompress the payload");
+  if (Hex64(Hash(raw.data(), raw.size())) != xxh)
+    Fail(path, "checksum mismatch in the uncompressed payload: the file is corrupt");
+
+  size_t at = 0;
+  ExactSums sums(values, ExactSums::Of::kValues), squares(values, ExactSums::Of::kSquares);
+  try {
+    for (ExactSums* s : {&sums, &squares}) {
+      std::vector<int32_t> tops = Take<int32_t>(raw, at, values, path);
+      std::vector<int64_t> bins = Take<int64_t>(raw, at, values * ExactSums::kBins, path);
+      s->Restore(std::move(tops), std::move(bins));
+    }
+    return {Film::FromState(layout, passes, discarded, std::move(sums), std::move(squares)),
+            h.j.value("meta", json::object())};
+  } catch (const std::invalid_argument& e) {
+    Fail(path, e.what());
+  }
+}
+
+}  // namespace haze
