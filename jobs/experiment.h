@@ -23,6 +23,10 @@ struct ExperimentOptions {
   int threads = 0;       // 0: all cores
   bool progress = true;
   const std::atomic<bool>* cancel = nullptr;
+  // --shard i/N (shard_count > 0): render only shard i's pieces, as partial
+  // films under DIR/shards/ (jobs/shard_run.h); --split chooses how.
+  int shard_index = 0, shard_count = 0;
+  std::string split = "auto";
 };
 
 struct ExperimentSummary {

@@ -1,4 +1,4 @@
-// haze command line: render, run, report, compare, list, validate, diff, tables.
+// haze command line: render, run, merge, submit, report, compare, list, validate, diff, tables.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -15,9 +15,12 @@
 #include "jobs/compare.h"
 #include "jobs/experiment.h"
 #include "jobs/manifest.h"
+#include "jobs/merge.h"
 #include "jobs/metrics.h"
 #include "jobs/render_job.h"
 #include "jobs/report.h"
+#include "jobs/shard_plan.h"
+#include "jobs/shard_run.h"
 #include "jobs/tables_command.h"
 
 namespace {
@@ -92,6 +95,26 @@ int main(int argc, char** argv) {
   run->add_option("--threads,-t", exp.threads, "worker threads (0: all cores)")->capture_default_str();
   run->add_option("--reference-dir", exp.reference_dir,
                   "reference cache (default: $HAZE_REFERENCE_DIR, else ~/.cache/haze/references)");
+  std::string shard_text;
+  run->add_option("--shard", shard_text,
+                  "render only shard i of N (0 <= i < N) as partial films under DIR/shards/; combine with "
+                  "`haze merge DIR`");
+  run->add_option("--split", exp.split, "how shards divide the jobs: auto, passes (split every job) or jobs")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "passes", "jobs"}));
+
+  haze::MergeOptions merge_opts;
+  auto* merge = app.add_subcommand(
+      "merge", "merge the shards of a run (results dirs or shard dirs) into its jobs, results.json and report");
+  merge->add_option("dirs", merge_opts.dirs, "results directories holding shards/, or shard directories")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  merge->add_option("-o,--output", merge_opts.output_dir,
+                    "results directory to write (default: the one the shards were run for)");
+  merge->add_option("--reference-dir", merge_opts.reference_dir,
+                    "reference cache (default: $HAZE_REFERENCE_DIR, else ~/.cache/haze/references)");
+  merge->add_option("--threads,-t", merge_opts.threads, "worker threads for references still to render")
+      ->capture_default_str();
 
   std::string report_dir;
   auto* report = app.add_subcommand("report", "rewrite DIR/report.html from DIR/results.json");
@@ -155,6 +178,18 @@ int main(int argc, char** argv) {
       exp.cancel = &g_interrupted;
       std::signal(SIGINT, OnSignal);
       std::signal(SIGTERM, OnSignal);
+      if (!shard_text.empty()) {
+        const haze::ShardSpec spec = haze::ParseShardSpec(shard_text);
+        exp.shard_index = spec.index;
+        exp.shard_count = spec.count;
+        const auto summary = haze::RunShard(exp);
+        if (exp.dry_run) return 0;
+        std::printf("shard %d of %d: %d pieces: %d rendered, %d kept from before, %d failed%s\nshard: %s\n",
+                    spec.index, spec.count, summary.jobs, summary.done, summary.skipped, summary.failed,
+                    summary.interrupted ? " (interrupted: run again with --resume)" : "",
+                    summary.results_dir.c_str());
+        return summary.interrupted ? 130 : (summary.failed > 0 ? 1 : 0);
+      }
       const auto summary = haze::RunExperiment(exp);
       if (exp.dry_run) return 0;
       std::printf(
@@ -164,6 +199,17 @@ int main(int argc, char** argv) {
           summary.interrupted ? " (interrupted: run again with --resume)" : "", summary.results_dir.c_str(),
           summary.results_dir.c_str());
       return summary.interrupted ? 130 : (summary.failed > 0 ? 1 : 0);
+    }
+    if (*merge) {
+      merge_opts.progress = !quiet;
+      merge_opts.cancel = &g_interrupted;
+      std::signal(SIGINT, OnSignal);
+      std::signal(SIGTERM, OnSignal);
+      const auto summary = haze::RunMerge(merge_opts);
+      if (summary.interrupted) return 130;
+      std::printf("%d jobs merged\nresults: %s/results.json\nreport:  %s/report.html\n", summary.done,
+                  summary.results_dir.c_str(), summary.results_dir.c_str());
+      return 0;
     }
     if (*report) {
       haze::WriteReport(report_dir);

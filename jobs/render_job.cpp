@@ -10,6 +10,7 @@
 #include <tbb/info.h>
 #include <xxhash.h>
 
+#include "engine/film/film_file.h"
 #include "engine/film/image_io.h"
 #include "engine/util/atomic_file.h"
 #include "engine/util/progress.h"
@@ -63,8 +64,11 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["order_layers"] = film.layout().order_buckets();
   j["budget"] = {
       {"passes", req.budget.passes}, {"seconds", req.budget.seconds}, {"charge_tables", req.charge_tables}};
+  if (req.budget.cpu_seconds > 0) j["budget"]["cpu_seconds"] = req.budget.cpu_seconds;
   if (req.charge_tables && tables && req.budget.seconds > 0)
     j["render_budget_seconds"] = ChargedSeconds(req.budget.seconds, tables->seconds());
+  if (req.charge_tables && tables && req.budget.cpu_seconds > 0)
+    j["render_budget_cpu_seconds"] = ChargedSeconds(req.budget.cpu_seconds, tables->seconds() * threads);
   j["wall_seconds"] = stats.render_seconds;
   j["cpu_seconds"] = stats.cpu_seconds;
   j["checkpoint_seconds"] = stats.checkpoint_seconds;
@@ -83,7 +87,10 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   return j;
 }
 
-void WriteOutputs(const RenderRequest& req, const Film& film, const nlohmann::json& sidecar) {
+}  // namespace
+
+void WriteRenderOutputs(const std::string& exr_path, const Film& film, const nlohmann::json& sidecar,
+                        double png_exposure) {
   ImageFile image;
   image.layers = film.ToImageLayers();
   for (const char* key : {"version", "scene_hash", "integrator", "params_hash", "seed", "passes", "spp",
@@ -92,10 +99,19 @@ void WriteOutputs(const RenderRequest& req, const Film& film, const nlohmann::js
     image.attributes[std::string("haze.") + key] = v.is_string() ? v.get<std::string>() : v.dump();
   }
   image.attributes["haze.params"] = sidecar.at("params").dump();
-  WriteExr(req.output, image);
-  WritePngPreview(PreviewPath(req.output), image.layers[size_t(kColorLayer)], req.png_exposure);
+  WriteExr(exr_path, image);
+  WritePngPreview(PreviewPath(exr_path), image.layers[size_t(kColorLayer)], png_exposure);
   // The sidecar goes last: its presence with "complete" says the EXR is whole.
-  WriteTextAtomically(SidecarPath(req.output), sidecar.dump(2) + "\n");
+  WriteTextAtomically(SidecarPath(exr_path), sidecar.dump(2) + "\n");
+}
+
+namespace {
+
+void WriteOutputs(const RenderRequest& req, const Film& film, const nlohmann::json& sidecar) {
+  if (!req.film_output.empty())
+    WriteFilmFile(req.film_output, film, sidecar);
+  else
+    WriteRenderOutputs(req.output, film, sidecar, req.png_exposure);
 }
 
 }  // namespace
@@ -104,6 +120,8 @@ RenderResult RunRender(const RenderRequest& req) {
   if (req.output.empty()) throw std::invalid_argument("no output path given (-o OUT.exr)");
   if (fs::path(req.output).extension() != ".exr")
     throw std::invalid_argument("output must end in .exr: " + req.output);
+  if (!req.film_output.empty() && fs::path(req.film_output).extension() != ".hzf")
+    throw std::invalid_argument("film output must end in .hzf: " + req.film_output);
   if (req.order_layers < 1 || req.order_layers > 64)
     throw std::invalid_argument("order layers must be in [1, 64]");
 
@@ -152,6 +170,8 @@ RenderResult RunRender(const RenderRequest& req) {
   options.budget = req.budget;
   if (req.charge_tables && tables && req.budget.seconds > 0)  // equal time including precomputation
     options.budget.seconds = ChargedSeconds(req.budget.seconds, tables->seconds());
+  if (req.charge_tables && tables && req.budget.cpu_seconds > 0)  // the tables held every thread
+    options.budget.cpu_seconds = ChargedSeconds(req.budget.cpu_seconds, tables->seconds() * threads);
   options.first_pass = req.first_pass;
   options.checkpoint_interval = req.checkpoint_interval;
   options.checkpoint_seconds = req.checkpoint_seconds;
@@ -162,8 +182,9 @@ RenderResult RunRender(const RenderRequest& req) {
                settings.layout.width(), settings.layout.height(), threads, req.seed);
   ProgressBar bar(req.integrator, req.progress);
   auto progress = [&](const PipelineStats& s) {
-    const double fraction = req.budget.passes > 0 ? double(s.passes) / double(req.budget.passes)
-                                                  : s.render_seconds / req.budget.seconds;
+    const double fraction = req.budget.passes > 0    ? double(s.passes) / double(req.budget.passes)
+                            : req.budget.seconds > 0 ? s.render_seconds / req.budget.seconds
+                                                     : s.cpu_seconds / req.budget.cpu_seconds;
     bar.Update(fraction, std::to_string(s.passes) + " passes");
   };
   nlohmann::json measured = nlohmann::json::array();

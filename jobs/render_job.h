@@ -27,6 +27,9 @@ struct RenderRequest {
   int64_t first_pass = 0;
   int order_layers = 3;  // order.0 .. order.{N-1}, order.Nplus
   std::string output;    // OUT.exr; OUT.json and OUT.png are written beside it
+  // Shards: the final film's exact state goes to this .hzf file (its meta: the
+  // sidecar) instead of the EXR, PNG and sidecar at `output`.
+  std::string film_output;
   double checkpoint_interval = 0;
   std::vector<double> checkpoint_seconds;  // schedules (see PipelineOptions)
   std::vector<int64_t> checkpoint_passes;
@@ -53,6 +56,11 @@ struct RenderResult {
 };
 
 RenderResult RunRender(const RenderRequest& request);
+
+/// Writes OUT.exr (every layer), OUT.png and, last, the sidecar OUT.json:
+/// its presence with "complete" says the EXR is whole.
+void WriteRenderOutputs(const std::string& exr_path, const Film& film, const nlohmann::json& sidecar,
+                        double png_exposure = 0);
 
 /// Sidecar path and preview path for an output EXR path.
 std::string SidecarPath(const std::string& exr_path);

@@ -377,6 +377,8 @@ std::string Header(const Results& r) {
   };
   for (const auto& [key, value] : rows)
     html += "<tr><th>" + EscapeHtml(key) + "</th><td>" + EscapeHtml(value) + "</td></tr>";
+  if (const json* sharding = Find(root, "sharding"))  // merged shards: how work and time were split
+    html += "<tr><th>shards</th><td data-sharding>" + EscapeHtml(Str(*sharding, "summary")) + "</td></tr>";
   html += "<tr><th>jobs</th><td class=\"counts\"><span data-count=\"done\">" +
           std::to_string(counts["done"]) + " done</span>, <span data-count=\"failed\">" +
           std::to_string(counts["failed"]) + " failed</span>, <span data-count=\"pending\">" +

@@ -110,7 +110,7 @@ class Run {
     if (error_) std::rethrow_exception(error_);
     stats_.cancelled = stats_cancelled_.load();
     stats_.render_seconds = RenderSeconds();
-    stats_.cpu_seconds = ProcessCpuSeconds() - cpu_start_ - checkpoint_cpu_;
+    stats_.cpu_seconds = ProcessCpuSeconds() - cpu_start_ - checkpoint_cpu_.load();
     return stats_;
   }
 
@@ -130,6 +130,8 @@ class Run {
     const int64_t emitted = next_pass_ - options_.first_pass;
     if (options_.budget.passes > 0) return emitted < options_.budget.passes;
     if (options_.budget.seconds > 0) return emitted == 0 || RenderSeconds() < options_.budget.seconds;
+    if (options_.budget.cpu_seconds > 0)
+      return emitted == 0 || ProcessCpuSeconds() - cpu_start_ - checkpoint_cpu_.load() < options_.budget.cpu_seconds;
     return false;
   }
 
@@ -163,15 +165,16 @@ class Run {
     film_.AddPass(SlotOf(pass).image);
     ++stats_.passes;
     stats_.render_seconds = RenderSeconds();
+    stats_.cpu_seconds = ProcessCpuSeconds() - cpu_start_ - checkpoint_cpu_.load();
     stats_.cancelled = stats_cancelled_.load();
     if (progress_) progress_(stats_);
     if (checkpoint_ && CheckpointDue()) {
       const auto t0 = Clock::now();
       const double c0 = ProcessCpuSeconds();
-      stats_.cpu_seconds = c0 - cpu_start_ - checkpoint_cpu_;
+      stats_.cpu_seconds = c0 - cpu_start_ - checkpoint_cpu_.load();
       checkpoint_(film_, stats_);
       ++stats_.checkpoints;
-      checkpoint_cpu_ += ProcessCpuSeconds() - c0;
+      checkpoint_cpu_.store(checkpoint_cpu_.load() + ProcessCpuSeconds() - c0);
       const double spent = std::chrono::duration<double>(Clock::now() - t0).count();
       checkpoint_wall_.store(checkpoint_wall_.load() + spent);
       stats_.checkpoint_seconds += spent;
@@ -205,7 +208,8 @@ class Run {
   std::vector<std::unique_ptr<Slot>> slots_;
   int64_t next_pass_;
   Clock::time_point start_;
-  double cpu_start_ = 0, checkpoint_cpu_ = 0, last_checkpoint_ = 0;
+  double cpu_start_ = 0, last_checkpoint_ = 0;
+  std::atomic<double> checkpoint_cpu_{0};  // read by the source node (CPU budgets)
   size_t next_time_ = 0, next_count_ = 0;
   std::atomic<double> checkpoint_wall_{0};
   std::atomic<bool> failed_{false}, stats_cancelled_{false};
@@ -218,8 +222,8 @@ class Run {
 
 PipelineStats RunPipeline(const Integrator& integrator, const PipelineOptions& options, Film& film,
                           const CheckpointFn& checkpoint, const ProgressFn& progress) {
-  if (options.budget.passes <= 0 && options.budget.seconds <= 0)
-    throw std::invalid_argument("render budget must give passes or seconds");
+  if (options.budget.passes <= 0 && options.budget.seconds <= 0 && options.budget.cpu_seconds <= 0)
+    throw std::invalid_argument("render budget must give passes, seconds or CPU seconds");
   Run run(integrator, options, film, checkpoint, progress);
   PipelineStats stats = run.Execute();
   return stats;

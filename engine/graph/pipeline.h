@@ -22,8 +22,10 @@
 namespace haze {
 
 struct RenderBudget {
-  int64_t passes = 0;  // > 0: render exactly this many passes
-  double seconds = 0;  // > 0: start passes until this much render time is spent
+  int64_t passes = 0;      // > 0: render exactly this many passes
+  double seconds = 0;      // > 0: start passes until this much render time is spent
+  double cpu_seconds = 0;  // > 0: start passes until the process has used this much CPU time
+                           // (core-seconds: a sharded time budget, docs/sharding.md)
 };
 
 struct PipelineOptions {
