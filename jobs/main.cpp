@@ -21,6 +21,7 @@
 #include "jobs/report.h"
 #include "jobs/shard_plan.h"
 #include "jobs/shard_run.h"
+#include "jobs/slurm_submit.h"
 #include "jobs/tables_command.h"
 
 namespace {
@@ -116,6 +117,33 @@ int main(int argc, char** argv) {
   merge->add_option("--threads,-t", merge_opts.threads, "worker threads for references still to render")
       ->capture_default_str();
 
+  haze::SubmitOptions submit_opts;
+  bool slurm = false;
+  std::string task_list;
+  auto* submit = app.add_subcommand("submit", "submit a manifest to a cluster as shards plus a merge job");
+  submit->add_option("manifest", submit_opts.manifest_path, "manifest JSON file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  submit->add_flag("--slurm", slurm, "as a Slurm job array and an afterok merge job (the one engine supported)")
+      ->required();
+  submit->add_option("--shards,-n", submit_opts.shards, "number of shards N (array tasks)")
+      ->required()
+      ->check(CLI::Range(1, 100000));
+  submit->add_option("--split", submit_opts.split, "how shards divide the jobs: auto, passes or jobs")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "passes", "jobs"}));
+  submit->add_option("--only", submit_opts.only, "only the jobs whose id matches this glob");
+  submit->add_option("-o,--output", submit_opts.output_dir, "results directory (default: results/<manifest name>)");
+  submit->add_option("--partition", submit_opts.partition, "Slurm partition (default: the cluster's)");
+  submit->add_option("--array-limit", submit_opts.array_limit, "at most this many tasks at once")
+      ->check(CLI::Range(1, 100000));
+  submit->add_option("--time", submit_opts.time_limit, "time limit per task, HH:MM:SS");
+  submit->add_option("--cpus-per-task", submit_opts.cpus_per_task, "CPUs per task (haze uses them all)")
+      ->check(CLI::Range(1, 4096));
+  submit->add_option("--tasks", task_list, "only these shards, e.g. 3 or 0,4-6 (resubmit failed tasks)");
+  submit->add_option("--sbatch", submit_opts.sbatch, "sbatch command")->capture_default_str();
+  submit->add_flag("--dry-run", submit_opts.dry_run, "print the scripts and the sbatch commands, submit nothing");
+
   std::string report_dir;
   auto* report = app.add_subcommand("report", "rewrite DIR/report.html from DIR/results.json");
   report->add_option("dir", report_dir, "results directory")->required()->check(CLI::ExistingDirectory);
@@ -209,6 +237,14 @@ int main(int argc, char** argv) {
       if (summary.interrupted) return 130;
       std::printf("%d jobs merged\nresults: %s/results.json\nreport:  %s/report.html\n", summary.done,
                   summary.results_dir.c_str(), summary.results_dir.c_str());
+      return 0;
+    }
+    if (*submit) {
+      if (!task_list.empty()) submit_opts.tasks = haze::ParseTaskList(task_list, submit_opts.shards);
+      const auto r = haze::SubmitSlurm(submit_opts);
+      if (!submit_opts.dry_run)
+        std::printf("submitted shard array %s (%s) and merge job %s (%s, afterok)\n", r.array_job_id.c_str(),
+                    r.array_script.c_str(), r.merge_job_id.c_str(), r.merge_script.c_str());
       return 0;
     }
     if (*report) {

@@ -13,6 +13,7 @@ packages=(
   libtbb-dev libembree-dev libopenexr-dev nlohmann-json3-dev libspdlog-dev libcli11-dev
   libstb-dev libxxhash-dev libzstd-dev libassimp-dev libgtest-dev libgmock-dev libbenchmark-dev
   chromium clang libclang-rt-14-dev
+  slurm-wlm munge
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -7,6 +7,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="$(nproc)"
+# setup.sh installs Slurm, so its cluster test must run, not skip (tests/slurm/).
+export HAZE_REQUIRE_SLURM="${HAZE_REQUIRE_SLURM:-1}"
 
 scripts/setup.sh release
 ctest --preset release -j "$jobs" --timeout 900

@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One executable per test family; each file in the folder is one part of it.
-foreach(family unit stat physics e2e)
+foreach(family unit stat physics e2e slurm)
   file(GLOB family_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${family}/*.cpp)
   if(family_sources)
     add_executable(haze_${family}_tests ${family_sources})
