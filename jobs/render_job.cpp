@@ -165,7 +165,8 @@ RenderResult RunRender(const RenderRequest& req) {
   }
   auto integrator = entry.factory(*scene, settings, params);
 
-  Film film(settings.layout);
+  Film film(settings.layout,
+            req.accumulation_block > 0 ? req.accumulation_block : AccumulationBlock(req.budget));
   PipelineOptions options;
   options.budget = req.budget;
   if (req.charge_tables && tables && req.budget.seconds > 0)  // equal time including precomputation

@@ -30,6 +30,9 @@ struct RenderRequest {
   // Shards: the final film's exact state goes to this .hzf file (its meta: the
   // sidecar) instead of the EXR, PNG and sidecar at `output`.
   std::string film_output;
+  // Film accumulation block (film.h); 0: AccumulationBlock(budget). Shards
+  // set the whole job's, so that their films merge into the unsplit one.
+  int64_t accumulation_block = 0;
   double checkpoint_interval = 0;
   std::vector<double> checkpoint_seconds;  // schedules (see PipelineOptions)
   std::vector<int64_t> checkpoint_passes;

@@ -52,10 +52,14 @@ std::vector<ShardPiece> PlanShards(size_t jobs, const RenderBudget& budget, int 
       continue;
     }
     if (budget.passes > 0) {
-      const int64_t parts = std::min<int64_t>(budget.passes, shards);
+      // Ranges of whole accumulation blocks, so that every film but the last
+      // ends where the unsplit film closes a block (film.h).
+      const int64_t block = AccumulationBlock(budget);
+      const int64_t blocks = (budget.passes + block - 1) / block;
+      const int64_t parts = std::min<int64_t>(blocks, shards);
       for (int64_t k = 0; k < parts; ++k) {
-        ShardPiece p{j, int(k), int(k), int(parts), budget.passes * k / parts, {}};
-        p.budget.passes = budget.passes * (k + 1) / parts - p.first_pass;
+        ShardPiece p{j, int(k), int(k), int(parts), blocks * k / parts * block, {}};
+        p.budget.passes = std::min(budget.passes, blocks * (k + 1) / parts * block) - p.first_pass;
         plan.push_back(p);
       }
     } else {

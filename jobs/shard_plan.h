@@ -7,7 +7,9 @@
 // splits the other J mod N across all N shards, so every shard gets the same
 // work. `jobs` never splits (shard j mod N), `passes` always does.
 //
-// A pass budget P splits into min(N, P) ranges [P k/n, P (k+1)/n). A time
+// A pass budget P splits into n = min(N, ceil(P / B)) ranges of whole
+// accumulation blocks of B passes (AccumulationBlock: B <= P / 64, so n can
+// reach 64 or more), part k holding blocks [b k/n, b (k+1)/n). A time
 // budget of T seconds splits as core-seconds: the job is given T x C
 // core-seconds in all (C: the threads a shard renders with), T C / n to each
 // part, which stops on its own process CPU time; part k's passes start at

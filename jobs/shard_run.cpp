@@ -154,6 +154,7 @@ ExperimentSummary RunShard(const ExperimentOptions& o) {
     req.first_pass = piece.first_pass;
     req.budget = piece.budget;
     req.budget.cpu_seconds *= threads;  // core-seconds of this shard's threads
+    req.accumulation_block = AccumulationBlock(m.budget);  // the whole job's blocks
     LocalSchedule(m, piece, req);
     req.output = (job_dir / "unused.exr").string();  // only its folder: the film goes to film_output
     req.film_output = film_path.string();

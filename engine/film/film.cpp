@@ -36,35 +36,79 @@ int64_t PassImage::Discarded() const {
   return n;
 }
 
-Film::Film(const FilmLayout& layout)
+Film::Film(const FilmLayout& layout, int64_t block)
     : layout_(layout),
-      sum_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3, ExactSums::Of::kValues),
-      sum_sq_(sum_.size(), ExactSums::Of::kSquares) {}
+      sum_(size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3),
+      sum_sq_(sum_.size()),
+      block_(block) {
+  if (block < 1) throw std::invalid_argument("film accumulation block must be >= 1");
+  if (block > 1) open_sum_.assign(sum_.size(), 0.0), open_sq_.assign(sum_.size(), 0.0);
+}
 
-void Film::AddPass(const PassImage& pass) {
+void Film::AddPass(const PassImage& pass, int64_t global_pass) {
+  if (global_pass < 0) throw std::invalid_argument("negative global pass index");
   const size_t n = sum_.size();
   const float* v = pass.Layer(0);
   int64_t overflowed = 0;  // finite contributions whose float pixel sum overflowed
-  for (size_t i = 0; i < n; ++i) {
-    const float x = v[i];
-    if (x == 0.0f) continue;
-    if (!std::isfinite(x)) {
-      ++overflowed;
-      continue;
+  if (block_ == 1) {
+    for (size_t i = 0; i < n; ++i) {
+      const double x = v[i];
+      if (x == 0.0) continue;
+      if (!std::isfinite(x)) {
+        ++overflowed;
+        continue;
+      }
+      sum_.Add(i, x);
+      sum_sq_.Add(i, x * x);  // exact: a float's square fits a double
     }
-    sum_.Add(i, x);
-    sum_sq_.Add(i, x);
+  } else {
+    if (global_pass / block_ != open_block_) {
+      CloseBlock();
+      open_block_ = global_pass / block_;
+    }
+    double* sum = open_sum_.data();
+    double* sq = open_sq_.data();
+    for (size_t i = 0; i < n; ++i) {  // branch-free, so it vectorises
+      const bool finite = std::isfinite(v[i]);
+      const double x = finite ? double(v[i]) : 0.0;
+      overflowed += !finite;
+      sum[i] += x;
+      sq[i] += x * x;
+    }
   }
   discarded_ += pass.Discarded() + overflowed;
   ++passes_;
+}
+
+void Film::CloseBlock() {
+  if (block_ == 1 || open_block_ < 0) return;
+  for (size_t i = 0; i < sum_.size(); ++i) {
+    sum_.Add(i, open_sum_[i]);
+    sum_sq_.Add(i, open_sq_[i]);
+  }
+  std::fill(open_sum_.begin(), open_sum_.end(), 0.0);
+  std::fill(open_sq_.begin(), open_sq_.end(), 0.0);
+  open_block_ = -1;
+}
+
+Film Film::Closed() const {
+  Film f = *this;
+  f.CloseBlock();
+  return f;
 }
 
 void Film::Merge(const Film& other) {
   if (other.layout_.num_layers() != layout_.num_layers() ||
       other.layout_.num_pixels() != layout_.num_pixels())
     throw std::invalid_argument("cannot merge films of different layouts");
+  CloseBlock();
   sum_.Merge(other.sum_);
   sum_sq_.Merge(other.sum_sq_);
+  if (other.block_ > 1 && other.open_block_ >= 0)
+    for (size_t i = 0; i < sum_.size(); ++i) {
+      sum_.Add(i, other.open_sum_[i]);
+      sum_sq_.Add(i, other.open_sq_[i]);
+    }
   passes_ += other.passes_;
   discarded_ += other.discarded_;
 }
@@ -72,8 +116,7 @@ void Film::Merge(const Film& other) {
 Film Film::FromState(const FilmLayout& layout, int64_t passes, int64_t discarded, ExactSums sums,
                      ExactSums squares) {
   Film film(layout);
-  if (sums.size() != film.sum_.size() || squares.size() != film.sum_sq_.size() ||
-      sums.of() != ExactSums::Of::kValues || squares.of() != ExactSums::Of::kSquares)
+  if (sums.size() != film.sum_.size() || squares.size() != film.sum_sq_.size())
     throw std::invalid_argument("film state does not fit its layout");
   if (passes < 0 || discarded < 0) throw std::invalid_argument("film state: negative pass or discard count");
   film.passes_ = passes;
@@ -83,17 +126,18 @@ Film Film::FromState(const FilmLayout& layout, int64_t passes, int64_t discarded
   return film;
 }
 
-bool Film::SameState(const Film& o) const {
-  return layout_.width() == o.layout_.width() && layout_.height() == o.layout_.height() &&
-         layout_.order_buckets() == o.layout_.order_buckets() &&
-         layout_.has_ms_layer() == o.layout_.has_ms_layer() && passes_ == o.passes_ &&
-         discarded_ == o.discarded_ && sum_ == o.sum_ && sum_sq_ == o.sum_sq_;
+bool Film::SameState(const Film& other) const {
+  const Film a = Closed(), b = other.Closed();
+  return layout_.width() == other.layout_.width() && layout_.height() == other.layout_.height() &&
+         layout_.order_buckets() == other.layout_.order_buckets() &&
+         layout_.has_ms_layer() == other.layout_.has_ms_layer() && passes_ == other.passes_ &&
+         discarded_ == other.discarded_ && a.sum_ == b.sum_ && a.sum_sq_ == b.sum_sq_;
 }
 
 RGB Film::Mean(int layer, int pixel) const {
   if (passes_ == 0) return RGB(0);
   const size_t base = (size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3;
-  return RGB(sum_.Value(base), sum_.Value(base + 1), sum_.Value(base + 2)) / double(passes_);
+  return RGB(Sum(base), Sum(base + 1), Sum(base + 2)) / double(passes_);
 }
 
 RGB Film::VarianceOfMean(int layer, int pixel) const {
@@ -102,8 +146,8 @@ RGB Film::VarianceOfMean(int layer, int pixel) const {
   const size_t base = (size_t(layer) * size_t(layout_.num_pixels()) + size_t(pixel)) * 3;
   RGB out;
   for (int c = 0; c < 3; ++c) {
-    const double mean = sum_.Value(base + size_t(c)) / n;
-    const double sample_var = std::max(0.0, (sum_sq_.Value(base + size_t(c)) - n * mean * mean) / (n - 1.0));
+    const double mean = Sum(base + size_t(c)) / n;
+    const double sample_var = std::max(0.0, (SumSq(base + size_t(c)) - n * mean * mean) / (n - 1.0));
     out[c] = sample_var / n;
   }
   return out;

@@ -3,7 +3,11 @@
 //
 // The sums are exact (exact_sum.h): the film of a set of passes is the same
 // bits however the passes were grouped, so shards merge bitwise into the
-// film of the unsplit job.
+// film of the unsplit job. For speed, passes are first summed in double
+// within blocks of `block` consecutive global pass indices (aligned: block b
+// holds passes [b B, (b + 1) B)), and each block's sums enter the exact sums
+// once; a shard boundary on a block boundary then changes nothing
+// (shard_plan.h aligns them). B = 1 makes every pass exact on its own.
 //
 // One pass contributes one estimate per pixel (a camera sample, the splats
 // of that pass's light paths, or both), so the variance of the mean follows
@@ -97,26 +101,31 @@ class PassImage {
 class Film {
  public:
   Film() = default;
-  explicit Film(const FilmLayout& layout);
+  explicit Film(const FilmLayout& layout, int64_t block = 1);
 
   const FilmLayout& layout() const { return layout_; }
   int64_t passes() const { return passes_; }
 
-  /// Adds one pass. The sums are exact, so the order of calls does not
-  /// change the result (the pipeline keeps pass order all the same).
-  void AddPass(const PassImage& pass);
-  /// Adds another film's passes (shard merge): the result is bitwise the film
-  /// that accumulated both sets of passes itself.
+  /// Adds the pass of global index `global_pass`. Passes of one block come
+  /// in index order (the pipeline's accumulate node keeps pass order); with
+  /// block 1 any order gives the same film.
+  void AddPass(const PassImage& pass, int64_t global_pass);
+  /// Adds passes 0, 1, 2, ... in call order (tests, block 1).
+  void AddPass(const PassImage& pass) { AddPass(pass, passes_); }
+  /// Adds another film's passes (shard merge): the result reads bitwise as
+  /// the film that accumulated both sets of passes itself. Closes the open
+  /// blocks of both, so add no further pass of those blocks afterwards.
   void Merge(const Film& other);
 
-  /// The exact state, for film files (film_file.h).
+  /// The exact state with the open block entered, for film files (film_file.h).
+  Film Closed() const;
   const ExactSums& sums() const { return sum_; }
   const ExactSums& squares() const { return sum_sq_; }
-  /// A film from a stored state; throws std::invalid_argument when the sums
-  /// do not fit the layout.
+  /// A (closed) film from a stored state; throws std::invalid_argument when
+  /// the sums do not fit the layout.
   static Film FromState(const FilmLayout& layout, int64_t passes, int64_t discarded, ExactSums sums,
                         ExactSums squares);
-  /// Same layout, passes, discarded count and sums, bit for bit.
+  /// Same layout, passes, discarded count and sums (open blocks entered), bit for bit.
   bool SameState(const Film& other) const;
 
   /// Non-finite contributions the passes discarded (see PassImage).
@@ -134,7 +143,14 @@ class Film {
   FilmLayout layout_;
   int64_t passes_ = 0;
   int64_t discarded_ = 0;
+  void CloseBlock();
+  double Sum(size_t i) const { return block_ > 1 ? sum_.ValueWithTerm(i, open_sum_[i]) : sum_.Value(i); }
+  double SumSq(size_t i) const { return block_ > 1 ? sum_sq_.ValueWithTerm(i, open_sq_[i]) : sum_sq_.Value(i); }
+
   ExactSums sum_, sum_sq_;  // [layer][pixel][channel]
+  int64_t block_ = 1;
+  int64_t open_block_ = -1;                 // the block open_sum_/open_sq_ hold, -1: none
+  std::vector<double> open_sum_, open_sq_;  // block > 1: the open block's double sums
 };
 
 }  // namespace haze

@@ -96,7 +96,8 @@ Header ReadHeader(std::ifstream& in, const fs::path& path) {
 
 }  // namespace
 
-void WriteFilmFile(const fs::path& path, const Film& film, const json& meta) {
+void WriteFilmFile(const fs::path& path, const Film& open_film, const json& meta) {
+  const Film film = open_film.Closed();  // the open block entered: the state as it reads
   std::vector<uint8_t> raw;
   for (const ExactSums* s : {&film.sums(), &film.squares()}) {
     Append(raw, s->tops());
@@ -189,12 +190,12 @@ FilmFile ReadFilmFile(const fs::path& path) {
     Fail(path, "checksum mismatch in the uncompressed payload: the file is corrupt");
 
   size_t at = 0;
-  ExactSums sums(values, ExactSums::Of::kValues), squares(values, ExactSums::Of::kSquares);
+  ExactSums sums(values), squares(values);
   try {
     for (ExactSums* s : {&sums, &squares}) {
-      std::vector<int32_t> tops = Take<int32_t>(raw, at, values, path);
-      std::vector<int64_t> bins = Take<int64_t>(raw, at, values * ExactSums::kBins, path);
-      s->Restore(std::move(tops), std::move(bins));
+      const std::vector<int32_t> tops = Take<int32_t>(raw, at, values, path);
+      const std::vector<int64_t> bins = Take<int64_t>(raw, at, values * ExactSums::kBins, path);
+      s->Restore(tops, bins);
     }
     return {Film::FromState(layout, passes, discarded, std::move(sums), std::move(squares)),
             h.j.value("meta", json::object())};

@@ -22,6 +22,13 @@ double ProcessCpuSeconds() {
          1e-6 * double(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
 }
 
+int64_t AccumulationBlock(const RenderBudget& budget) {
+  if (budget.passes <= 0) return 64;
+  int64_t block = 1;
+  while (block < 64 && block * 2 <= budget.passes / 64) block *= 2;
+  return block;
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -162,7 +169,7 @@ class Run {
 
   void Accumulate(int64_t pass) {
     if (failed_.load()) return;  // a failed pass never reaches the film
-    film_.AddPass(SlotOf(pass).image);
+    film_.AddPass(SlotOf(pass).image, pass);
     ++stats_.passes;
     stats_.render_seconds = RenderSeconds();
     stats_.cpu_seconds = ProcessCpuSeconds() - cpu_start_ - checkpoint_cpu_.load();

@@ -28,6 +28,12 @@ struct RenderBudget {
                            // (core-seconds: a sharded time budget, docs/sharding.md)
 };
 
+/// Passes per film accumulation block (film.h) for a job of this budget: the
+/// largest power of two <= passes / 64, within [1, 64], so a job still splits
+/// into >= 64 block-aligned shards (shard_plan.h); 64 for time budgets. A
+/// function of the job's budget alone, so shards and the unsplit run agree.
+int64_t AccumulationBlock(const RenderBudget& budget);
+
 struct PipelineOptions {
   RenderBudget budget;
   int64_t first_pass = 0;  // global index of the first pass (shards)

@@ -88,6 +88,24 @@ TEST_P(ShardCountTest, MergedPassRangeShardsEqualTheUnsplitRunBitwise) {
 
 INSTANTIATE_TEST_SUITE_P(Shards, ShardCountTest, ::testing::Values(1, 2, 3, 7));
 
+TEST_F(ShardTest, BlockAccumulatedJobsMergeBitwiseToo) {
+  // 200 passes: films sum in blocks of 2 (AccumulationBlock), shards start on
+  // block boundaries, checkpoint 101 falls inside a block.
+  json m = ShardCheck();
+  m["methods"] = {{{"id", "volpath"}, {"integrator", "volpath"}}, {{"id", "lt"}, {"integrator", "lighttrace"}}};
+  m["budget"] = {{"passes", 200}};
+  m["checkpoints"] = {{"passes", {50, 101, 200}}};
+  const std::string manifest = Write(m);
+  RunWhole(manifest, "whole");
+  RunShards(manifest, "split", 3, " --split passes");
+  const auto merged = Merge(Out("split"));
+  ASSERT_EQ(merged.exit_code, 0) << merged.output;
+  ExpectSameResults("whole", "split");
+  const json job = Read(Out("split/jobs/sphere.volpath.s1/image.json"));
+  ASSERT_EQ(job["shards"].size(), 3u);
+  EXPECT_EQ(job["shards"][1]["first_pass"], 66);  // blocks [33, 66) of 100: passes from 66
+}
+
 TEST_F(ShardTest, AutoSplitRunsWholeJobsAndSplitsTheRemainder) {
   // 5 jobs on 2 shards: 4 whole (round robin), the fifth split in two.
   const std::string manifest = Write(ShardCheck());
