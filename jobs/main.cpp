@@ -106,7 +106,8 @@ int main(int argc, char** argv) {
 
   haze::MergeOptions merge_opts;
   auto* merge = app.add_subcommand(
-      "merge", "merge the shards of a run (results dirs or shard dirs) into its jobs, results.json and report");
+      "merge",
+      "merge the shards of a run (results dirs or shard dirs) into its jobs, results.json and report");
   merge->add_option("dirs", merge_opts.dirs, "results directories holding shards/, or shard directories")
       ->required()
       ->check(CLI::ExistingDirectory);
@@ -124,7 +125,8 @@ int main(int argc, char** argv) {
   submit->add_option("manifest", submit_opts.manifest_path, "manifest JSON file")
       ->required()
       ->check(CLI::ExistingFile);
-  submit->add_flag("--slurm", slurm, "as a Slurm job array and an afterok merge job (the one engine supported)")
+  submit
+      ->add_flag("--slurm", slurm, "as a Slurm job array and an afterok merge job (the one engine supported)")
       ->required();
   submit->add_option("--shards,-n", submit_opts.shards, "number of shards N (array tasks)")
       ->required()
@@ -133,7 +135,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "passes", "jobs"}));
   submit->add_option("--only", submit_opts.only, "only the jobs whose id matches this glob");
-  submit->add_option("-o,--output", submit_opts.output_dir, "results directory (default: results/<manifest name>)");
+  submit->add_option("-o,--output", submit_opts.output_dir,
+                     "results directory (default: results/<manifest name>)");
   submit->add_option("--partition", submit_opts.partition, "Slurm partition (default: the cluster's)");
   submit->add_option("--array-limit", submit_opts.array_limit, "at most this many tasks at once")
       ->check(CLI::Range(1, 100000));
@@ -142,7 +145,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 4096));
   submit->add_option("--tasks", task_list, "only these shards, e.g. 3 or 0,4-6 (resubmit failed tasks)");
   submit->add_option("--sbatch", submit_opts.sbatch, "sbatch command")->capture_default_str();
-  submit->add_flag("--dry-run", submit_opts.dry_run, "print the scripts and the sbatch commands, submit nothing");
+  submit->add_flag("--dry-run", submit_opts.dry_run,
+                   "print the scripts and the sbatch commands, submit nothing");
 
   std::string report_dir;
   auto* report = app.add_subcommand("report", "rewrite DIR/report.html from DIR/results.json");

@@ -89,9 +89,10 @@ std::vector<const ShardDir*> CheckShards(const std::vector<ShardDir>& shards) {
   }
   const std::string manifest = first.value("manifest_file", "MANIFEST");
   if (!missing.empty())
-    throw std::runtime_error("missing shard" + std::string(missing.size() > 1 ? "s " : " ") + IndexList(missing) +
-                             " of " + std::to_string(count) + ": run `haze run " + manifest + " --shard " +
-                             std::to_string(missing[0]) + "/" + std::to_string(count) + "` (and the others)");
+    throw std::runtime_error("missing shard" + std::string(missing.size() > 1 ? "s " : " ") +
+                             IndexList(missing) + " of " + std::to_string(count) + ": run `haze run " +
+                             manifest + " --shard " + std::to_string(missing[0]) + "/" +
+                             std::to_string(count) + "` (and the others)");
   if (!unfinished.empty()) {
     std::string where;
     for (int i : unfinished) where += (where.empty() ? "" : ", ") + by_index[size_t(i)]->path.string();
@@ -143,8 +144,10 @@ json MergedCheckpoints(const ExperimentState& state, size_t job, const std::vect
           seconds += p.meta.value("wall_seconds", 0.0);
           cpu += p.meta.value("cpu_seconds", 0.0);
         } else if (a < k) {
-          const json* cp = snapshot_where(p, [&](const json& c) { return c.value("passes", int64_t(0)) == k - a; });
-          if (!cp) throw std::runtime_error(p.Final().string() + ": no snapshot at pass " + std::to_string(k));
+          const json* cp =
+              snapshot_where(p, [&](const json& c) { return c.value("passes", int64_t(0)) == k - a; });
+          if (!cp)
+            throw std::runtime_error(p.Final().string() + ": no snapshot at pass " + std::to_string(k));
           Accumulate(film, ReadFilm(p.job_dir / cp->at("file").get<std::string>()));
           seconds += cp->value("seconds", 0.0);
           cpu += cp->value("cpu_seconds", 0.0);
@@ -191,10 +194,12 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
   const std::string only = first.value("only", "");
   const ShardSplit split = ParseShardSplit(first.value("split", "auto"));
   if (ShardPlanHash(m, only, count, split) != first["plan_hash"].get<std::string>())
-    throw std::runtime_error(m.file + " changed since the shards ran (plan " + first["plan_hash"].get<std::string>() +
+    throw std::runtime_error(m.file + " changed since the shards ran (plan " +
+                             first["plan_hash"].get<std::string>() +
                              "): run them again, or restore the manifest");
   std::vector<ExperimentJob> jobs = ExpandManifest(m, only);
-  const fs::path dir = o.output_dir.empty() ? fs::path(first.value("results_dir", "")) : fs::path(o.output_dir);
+  const fs::path dir =
+      o.output_dir.empty() ? fs::path(first.value("results_dir", "")) : fs::path(o.output_dir);
   ExperimentState state(m, std::move(jobs), dir);
   const std::vector<ShardPiece> plan = PlanShards(state.jobs().size(), m.budget, count, split);
 
@@ -204,12 +209,14 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
     const ExperimentJob& job = state.jobs()[sp.job];
     Piece p{sp, by_index[size_t(sp.shard)]->path / "jobs" / job.id, {}};
     if (!fs::exists(p.Final()))
-      throw std::runtime_error("shard " + std::to_string(sp.shard) + ": " + p.Final().string() + " is missing");
+      throw std::runtime_error("shard " + std::to_string(sp.shard) + ": " + p.Final().string() +
+                               " is missing");
     p.meta = ReadFilmFileMeta(p.Final());
     if (!p.meta.value("complete", false) || p.meta.value("job_hash", "") != state.JobHash(sp.job) ||
         p.meta.value("first_pass", int64_t(-1)) != sp.first_pass)
-      throw std::runtime_error(p.Final().string() +
-                               ": not a finished piece of this job as the manifest defines it now (rerun the shard)");
+      throw std::runtime_error(
+          p.Final().string() +
+          ": not a finished piece of this job as the manifest defines it now (rerun the shard)");
     pieces[sp.job].push_back(std::move(p));
   }
 
@@ -247,16 +254,17 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
         built += p.meta["tables"].value("built", 0);
         loaded += p.meta["tables"].value("from_cache", 0);
       }
-      shard_records.push_back({{"shard", p.plan.shard},
-                               {"part", p.plan.part},
-                               {"parts", p.plan.parts},
-                               {"first_pass", p.plan.first_pass},
-                               {"passes", p.meta.value("passes", 0)},
-                               {"wall_seconds", p.meta.value("wall_seconds", 0.0)},
-                               {"cpu_seconds", p.meta.value("cpu_seconds", 0.0)},
-                               {"table_seconds", p.meta.value("table_seconds", 0.0)},
-                               {"threads", p.meta.value("threads", 0)},
-                               {"host", by_index[size_t(p.plan.shard)]->record["machine"].value("hostname", "")}});
+      shard_records.push_back(
+          {{"shard", p.plan.shard},
+           {"part", p.plan.part},
+           {"parts", p.plan.parts},
+           {"first_pass", p.plan.first_pass},
+           {"passes", p.meta.value("passes", 0)},
+           {"wall_seconds", p.meta.value("wall_seconds", 0.0)},
+           {"cpu_seconds", p.meta.value("cpu_seconds", 0.0)},
+           {"table_seconds", p.meta.value("table_seconds", 0.0)},
+           {"threads", p.meta.value("threads", 0)},
+           {"host", by_index[size_t(p.plan.shard)]->record["machine"].value("hostname", "")}});
     }
     // The unsplit job's sidecar, from the first part's, with the sums of all.
     json sidecar = parts[0].meta;
@@ -298,11 +306,13 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
   }
 
   std::string text = std::to_string(count) + " shard" + (count > 1 ? "s" : "") + " (split " +
-                     ShardSplitName(split) + "): " + std::to_string(state.jobs().size() - size_t(split_jobs)) +
-                     " jobs whole, " + std::to_string(split_jobs) + " split into pass ranges";
+                     ShardSplitName(split) +
+                     "): " + std::to_string(state.jobs().size() - size_t(split_jobs)) + " jobs whole, " +
+                     std::to_string(split_jobs) + " split into pass ranges";
   if (core_seconds_budget > 0)
-    text += "; split time budgets as core-seconds (budget x each shard's threads, divided among the parts): " +
-            json(core_seconds_budget).dump() + " core-s budgeted, " + json(core_seconds_spent).dump() + " spent";
+    text +=
+        "; split time budgets as core-seconds (budget x each shard's threads, divided among the parts): " +
+        json(core_seconds_budget).dump() + " core-s budgeted, " + json(core_seconds_spent).dump() + " spent";
   text += "; times are sums over the parts";
   json dirs = json::array();
   for (const ShardDir* s : by_index) dirs.push_back(fs::absolute(s->path).string());

@@ -21,7 +21,8 @@ ShardSpec ParseShardSpec(const std::string& text) {
   if (slash == std::string::npos || !ParseInt(text.substr(0, slash), &spec.index) ||
       !ParseInt(text.substr(slash + 1), &spec.count) || spec.count < 1 || spec.count > 100000 ||
       spec.index < 0 || spec.index >= spec.count)
-    throw std::invalid_argument("--shard expects i/N with 0 <= i < N (e.g. 0/4 ... 3/4), got \"" + text + "\"");
+    throw std::invalid_argument("--shard expects i/N with 0 <= i < N (e.g. 0/4 ... 3/4), got \"" + text +
+                                "\"");
   return spec;
 }
 
@@ -34,9 +35,12 @@ ShardSplit ParseShardSplit(const std::string& text) {
 
 const char* ShardSplitName(ShardSplit split) {
   switch (split) {
-    case ShardSplit::kAuto: return "auto";
-    case ShardSplit::kPasses: return "passes";
-    case ShardSplit::kJobs: return "jobs";
+    case ShardSplit::kAuto:
+      return "auto";
+    case ShardSplit::kPasses:
+      return "passes";
+    case ShardSplit::kJobs:
+      return "jobs";
   }
   return "?";
 }
@@ -78,8 +82,8 @@ std::string PieceFileName(const ShardPiece& p) {
 }
 
 std::string SnapshotFileName(const ShardPiece& p, int checkpoint) {
-  return "part-" + std::to_string(p.part) + "-of-" + std::to_string(p.parts) + ".cp" + std::to_string(checkpoint) +
-         ".hzf";
+  return "part-" + std::to_string(p.part) + "-of-" + std::to_string(p.parts) + ".cp" +
+         std::to_string(checkpoint) + ".hzf";
 }
 
 std::string ShardDirName(int index, int count) {

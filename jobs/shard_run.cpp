@@ -73,7 +73,8 @@ ExperimentSummary RunShard(const ExperimentOptions& o) {
   std::vector<ExperimentJob> jobs = ExpandManifest(m, o.only);
   if (jobs.empty()) throw InputError(m.file, "", "no job matches --only \"" + o.only + "\"");
   const ShardSplit split = ParseShardSplit(o.split);
-  const fs::path dir = fs::absolute(o.output_dir.empty() ? fs::path("results") / m.name : fs::path(o.output_dir));
+  const fs::path dir =
+      fs::absolute(o.output_dir.empty() ? fs::path("results") / m.name : fs::path(o.output_dir));
   const fs::path shard_dir = dir / "shards" / ShardDirName(o.shard_index, o.shard_count);
   ExperimentState state(m, std::move(jobs), dir);
   const std::vector<ShardPiece> plan = PlanShards(state.jobs().size(), m.budget, o.shard_count, split);
@@ -89,9 +90,9 @@ ExperimentSummary RunShard(const ExperimentOptions& o) {
     std::printf("shard %d of %d (split %s): %zu pieces -> %s\n", o.shard_index, o.shard_count,
                 ShardSplitName(split), mine.size(), shard_dir.string().c_str());
     for (const ShardPiece& p : mine)
-      std::printf("  %-48s part %d/%d, first pass %lld, %s\n", state.jobs()[p.job].id.c_str(), p.part + 1, p.parts,
-                  static_cast<long long>(p.first_pass),
-                  p.budget.passes > 0   ? (std::to_string(p.budget.passes) + " passes").c_str()
+      std::printf("  %-48s part %d/%d, first pass %lld, %s\n", state.jobs()[p.job].id.c_str(), p.part + 1,
+                  p.parts, static_cast<long long>(p.first_pass),
+                  p.budget.passes > 0    ? (std::to_string(p.budget.passes) + " passes").c_str()
                   : p.budget.seconds > 0 ? (json(p.budget.seconds).dump() + " s").c_str()
                                          : (json(p.budget.cpu_seconds * threads).dump() + " core-s").c_str());
     return summary;
@@ -99,8 +100,9 @@ ExperimentSummary RunShard(const ExperimentOptions& o) {
 
   const fs::path shard_json = shard_dir / "shard.json";
   if (fs::exists(shard_json) && !o.resume)
-    throw std::runtime_error(shard_dir.string() +
-                             " holds an earlier run of this shard: pass --resume to continue it, or -o elsewhere");
+    throw std::runtime_error(
+        shard_dir.string() +
+        " holds an earlier run of this shard: pass --resume to continue it, or -o elsewhere");
   if (o.resume && fs::exists(shard_dir)) RemoveStaleTemporaries(shard_dir);
   fs::create_directories(shard_dir);
 
@@ -148,12 +150,12 @@ ExperimentSummary RunShard(const ExperimentOptions& o) {
       continue;
     }
     RemovePieceFiles(job_dir, piece);  // an unfinished piece restarts from scratch
-    spdlog::info("shard {}/{}: piece {}/{}: {} part {}/{}", o.shard_index, o.shard_count, n + 1, mine.size(), job.id,
-                 piece.part + 1, piece.parts);
+    spdlog::info("shard {}/{}: piece {}/{}: {} part {}/{}", o.shard_index, o.shard_count, n + 1, mine.size(),
+                 job.id, piece.part + 1, piece.parts);
     RenderRequest req = JobRequest(state, piece.job, threads, o.progress, o.cancel);
     req.first_pass = piece.first_pass;
     req.budget = piece.budget;
-    req.budget.cpu_seconds *= threads;  // core-seconds of this shard's threads
+    req.budget.cpu_seconds *= threads;                     // core-seconds of this shard's threads
     req.accumulation_block = AccumulationBlock(m.budget);  // the whole job's blocks
     LocalSchedule(m, piece, req);
     req.output = (job_dir / "unused.exr").string();  // only its folder: the film goes to film_output

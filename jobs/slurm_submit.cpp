@@ -44,8 +44,10 @@ std::string Run(const std::string& command) {
   const int status = pclose(pipe);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    throw std::runtime_error(command + " failed" + (code == 127 ? " (not found: is Slurm installed? --dry-run only writes the scripts)" : "") +
-                             ": " + out);
+    throw std::runtime_error(
+        command + " failed" +
+        (code == 127 ? " (not found: is Slurm installed? --dry-run only writes the scripts)" : "") + ": " +
+        out);
   }
   return out;
 }
@@ -53,7 +55,8 @@ std::string Run(const std::string& command) {
 // `sbatch --parsable` prints "jobid" or "jobid;cluster".
 std::string JobId(const std::string& out, const std::string& command) {
   std::smatch m;
-  if (!std::regex_search(out, m, std::regex("^\\s*([0-9]+)"))) throw std::runtime_error(command + ": no job id in \"" + out + "\"");
+  if (!std::regex_search(out, m, std::regex("^\\s*([0-9]+)")))
+    throw std::runtime_error(command + ": no job id in \"" + out + "\"");
   return m[1];
 }
 
@@ -89,11 +92,14 @@ std::vector<int> ParseTaskList(const std::string& text, int shards) {
 SubmitResult SubmitSlurm(const SubmitOptions& o) {
   if (o.shards < 1) throw std::invalid_argument("--shards must be >= 1");
   ParseShardSplit(o.split);
-  if (!o.time_limit.empty() && !std::regex_match(o.time_limit, std::regex("^([0-9]+-)?[0-9]+(:[0-9]{2}){0,2}$")))
+  if (!o.time_limit.empty() &&
+      !std::regex_match(o.time_limit, std::regex("^([0-9]+-)?[0-9]+(:[0-9]{2}){0,2}$")))
     throw std::invalid_argument("--time expects HH:MM:SS (or D-HH:MM:SS), got \"" + o.time_limit + "\"");
   const Manifest m = LoadManifest(o.manifest_path);
-  if (ExpandManifest(m, o.only).empty()) throw InputError(m.file, "", "no job matches --only \"" + o.only + "\"");
-  const fs::path dir = fs::absolute(o.output_dir.empty() ? fs::path("results") / m.name : fs::path(o.output_dir));
+  if (ExpandManifest(m, o.only).empty())
+    throw InputError(m.file, "", "no job matches --only \"" + o.only + "\"");
+  const fs::path dir =
+      fs::absolute(o.output_dir.empty() ? fs::path("results") / m.name : fs::path(o.output_dir));
   const fs::path slurm = dir / "slurm";
   const std::string haze = SelfPath(), manifest = fs::absolute(m.file).string();
 
@@ -131,19 +137,20 @@ SubmitResult SubmitSlurm(const SubmitOptions& o) {
     if (!tasks.empty()) tasks += ',';
     tasks += std::to_string(t);
   }
-  const std::string array_cmd = Quote(o.sbatch) + " --parsable" +
-                                (tasks.empty() ? "" : " --array=" + tasks) + " " + Quote(r.array_script);
+  const std::string array_cmd = Quote(o.sbatch) + " --parsable" + (tasks.empty() ? "" : " --array=" + tasks) +
+                                " " + Quote(r.array_script);
   if (o.dry_run) {
-    std::printf("# %s\n%s\n# %s\n%s\n# would run:\n%s\n%s --parsable --dependency=afterok:<array job id> %s\n",
-                r.array_script.c_str(), array.c_str(), r.merge_script.c_str(), merge.c_str(), array_cmd.c_str(),
-                Quote(o.sbatch).c_str(), Quote(r.merge_script).c_str());
+    std::printf(
+        "# %s\n%s\n# %s\n%s\n# would run:\n%s\n%s --parsable --dependency=afterok:<array job id> %s\n",
+        r.array_script.c_str(), array.c_str(), r.merge_script.c_str(), merge.c_str(), array_cmd.c_str(),
+        Quote(o.sbatch).c_str(), Quote(r.merge_script).c_str());
     return r;
   }
   WriteTextAtomically(r.array_script, array);
   WriteTextAtomically(r.merge_script, merge);
   r.array_job_id = JobId(Run(array_cmd), array_cmd);
-  const std::string merge_cmd = Quote(o.sbatch) + " --parsable --dependency=afterok:" + r.array_job_id + " " +
-                                Quote(r.merge_script);
+  const std::string merge_cmd =
+      Quote(o.sbatch) + " --parsable --dependency=afterok:" + r.array_job_id + " " + Quote(r.merge_script);
   r.merge_job_id = JobId(Run(merge_cmd), merge_cmd);
   return r;
 }

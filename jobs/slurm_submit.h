@@ -18,11 +18,11 @@ struct SubmitOptions {
   int shards = 0;          // N (>= 1)
   std::string split = "auto";
   std::string only;
-  std::string partition;         // "": the cluster's default
-  int array_limit = 0;           // > 0: at most this many tasks at once (%M)
-  std::string time_limit;        // HH:MM:SS per task, "": the partition's default
-  int cpus_per_task = 0;         // > 0: --cpus-per-task, and haze --threads
-  std::vector<int> tasks;        // only these array indices (resubmission); empty: all
+  std::string partition;          // "": the cluster's default
+  int array_limit = 0;            // > 0: at most this many tasks at once (%M)
+  std::string time_limit;         // HH:MM:SS per task, "": the partition's default
+  int cpus_per_task = 0;          // > 0: --cpus-per-task, and haze --threads
+  std::vector<int> tasks;         // only these array indices (resubmission); empty: all
   std::string sbatch = "sbatch";  // the sbatch command
   bool dry_run = false;
 };

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Runs the libFuzzer targets (tests/fuzz) for SECONDS each (default 45) on the
-# scene loader, the manifest loader and the table-file reader, seeded from the
-# shipped configs and the bad-input corpus. The grown corpus stays in
-# build-fuzz/corpus/ between runs; a crash leaves its input in
-# build-fuzz/crashes/ (add it to tests/data/bad/ once fixed) and fails.
+# scene loader, the manifest loader, the table-file and the film-file (shard)
+# readers, seeded from the shipped configs and the bad-input corpus. The
+# grown corpus stays in build-fuzz/corpus/ between runs; a crash leaves its
+# input in build-fuzz/crashes/ (add it to tests/data/bad/ once fixed) and fails.
 #   scripts/fuzz.sh [SECONDS]      e.g. scripts/fuzz.sh 3600 for a long run
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,8 +14,9 @@ declare -A seeds=(
   [scene_fuzz]="configs/scenes tests/data/bad/scenes"
   [manifest_fuzz]="configs/experiments configs/nightly tests/data/bad/manifests"
   [table_file_fuzz]="tests/data/tables tests/data/bad/tables"
+  [film_file_fuzz]="tests/data/films"
 )
-for target in scene_fuzz manifest_fuzz table_file_fuzz; do
+for target in scene_fuzz manifest_fuzz table_file_fuzz film_file_fuzz; do
   corpus="build-fuzz/corpus/$target"
   mkdir -p "$corpus"
   echo "fuzz: $target for ${seconds}s"

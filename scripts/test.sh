@@ -3,7 +3,8 @@
 # under AddressSanitizer + UndefinedBehaviorSanitizer (set HAZE_SKIP_ASAN=1
 # to skip it), then a short libFuzzer run of the loaders (scripts/fuzz.sh;
 # HAZE_SKIP_FUZZ=1 skips it, HAZE_FUZZ_SECONDS sets its length, default 45 s
-# per target). Exit code = result.
+# per target). The release and ASan suites include the Slurm cluster test
+# (tests/slurm/; root, Slurm from setup.sh). Exit code = result.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="$(nproc)"

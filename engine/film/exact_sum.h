@@ -13,15 +13,16 @@
 // Each accumulator keeps the kBins grid bins ending at the highest bin any
 // term has reached (its "top"); parts below that window are dropped. Which
 // parts survive depends only on the final top, so dropping is order-free as
-// well. With 3 bins the window spans 96 bits below the top: every term larger
-// than about 2^-44 of the largest is summed exactly, and smaller terms lose
-// only their bits below 2^-64 of the largest. A bin gains less than 2^32 per
-// term, so 2^31 terms cannot // overflow it. Non-finite terms are the caller's to refuse.
+// well. With 3 bins the window reaches at least 64 bits below the largest
+// term's leading bit: each term loses at most its bits below 2^-64 of the
+// largest term, where a double running sum rounds at 2^-53 of the running
+// sum on every addition. A bin gains less than 2^32 per term, so 2^31 terms
+// cannot overflow it. Non-finite terms are the caller's to refuse.
 #pragma once
 
-#include <cstddef>
 #include <algorithm>
 #include <bit>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -79,7 +80,7 @@ class ExactSums {
     const int32_t top = first + (p2 ? 2 : (p1 ? 1 : 0));
     if (top > c.top) Raise(c, top);
     const int64_t negate = -int64_t(bits >> 63);  // 0 or -1: (p ^ negate) - negate is +-p
-    const unsigned k = unsigned(c.top - first);    // slot of part 0; parts 1, 2 sit one, two higher
+    const unsigned k = unsigned(c.top - first);   // slot of part 0; parts 1, 2 sit one, two higher
     if (k < kBins) c.bin[k] += (p0 ^ negate) - negate;
     if (k - 1 < unsigned(kBins)) c.bin[k - 1] += (p1 ^ negate) - negate;
     if (k - 2 < unsigned(kBins)) c.bin[k - 2] += (p2 ^ negate) - negate;

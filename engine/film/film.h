@@ -145,7 +145,9 @@ class Film {
   int64_t discarded_ = 0;
   void CloseBlock();
   double Sum(size_t i) const { return block_ > 1 ? sum_.ValueWithTerm(i, open_sum_[i]) : sum_.Value(i); }
-  double SumSq(size_t i) const { return block_ > 1 ? sum_sq_.ValueWithTerm(i, open_sq_[i]) : sum_sq_.Value(i); }
+  double SumSq(size_t i) const {
+    return block_ > 1 ? sum_sq_.ValueWithTerm(i, open_sq_[i]) : sum_sq_.Value(i);
+  }
 
   ExactSums sum_, sum_sq_;  // [layer][pixel][channel]
   int64_t block_ = 1;

@@ -88,8 +88,8 @@ Header ReadHeader(std::ifstream& in, const fs::path& path) {
       h.j[kHeaderChecksumKey].get<std::string>() != Hex64(HeaderChecksum(h.j)))
     Fail(path, "header checksum mismatch: the file is corrupt");
   if (h.j.value("format_version", 0) != kFilmFormatVersion)
-    Fail(path, "film format version " + h.j.value("format_version", json(nullptr)).dump() + ", this haze reads " +
-                   std::to_string(kFilmFormatVersion));
+    Fail(path, "film format version " + h.j.value("format_version", json(nullptr)).dump() +
+                   ", this haze reads " + std::to_string(kFilmFormatVersion));
   h.payload_offset = int64_t(magic_size + line.size() + 1);
   return h;
 }
@@ -105,7 +105,8 @@ void WriteFilmFile(const fs::path& path, const Film& open_film, const json& meta
   }
   std::vector<char> packed(ZSTD_compressBound(raw.size()));
   const size_t packed_size = ZSTD_compress(packed.data(), packed.size(), raw.data(), raw.size(), kZstdLevel);
-  if (ZSTD_isError(packed_size)) Fail(path, std::string("zstd compression failed: ") + ZSTD_getErrorName(packed_size));
+  if (ZSTD_isError(packed_size))
+    Fail(path, std::string("zstd compression failed: ") + ZSTD_getErrorName(packed_size));
   packed.resize(packed_size);
 
   const FilmLayout& l = film.layout();
@@ -155,6 +156,11 @@ FilmFile ReadFilmFile(const fs::path& path) {
   std::string xxh, compressed_xxh;
   try {
     const json& l = h.j.at("layout");
+    const int width = l.at("width").get<int>(), height = l.at("height").get<int>();
+    const int buckets = l.at("order_buckets").get<int>();
+    // Bounds before anything is sized from them (the payload check follows).
+    if (width < 1 || height < 1 || width > 1 << 16 || height > 1 << 16 || buckets < 1 || buckets > 64)
+      Fail(path, "layout out of range: " + l.dump());
     layout = FilmLayout(l.at("width").get<int>(), l.at("height").get<int>(), l.at("order_buckets").get<int>(),
                         l.at("ms_layer").get<bool>());
     passes = h.j.at("passes").get<int64_t>();
@@ -169,8 +175,8 @@ FilmFile ReadFilmFile(const fs::path& path) {
   }
   const int64_t available = int64_t(file_bytes) - h.payload_offset;
   if (available != compressed)
-    Fail(path, "payload is " + std::to_string(available) + " bytes, header says " + std::to_string(compressed) +
-                   (available < compressed ? " (truncated)" : ""));
+    Fail(path, "payload is " + std::to_string(available) + " bytes, header says " +
+                   std::to_string(compressed) + (available < compressed ? " (truncated)" : ""));
   std::vector<char> packed(static_cast<size_t>(compressed));
   in.read(packed.data(), std::streamsize(packed.size()));
   if (in.gcount() != std::streamsize(packed.size())) Fail(path, "truncated payload (short read)");

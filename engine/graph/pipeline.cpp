@@ -138,7 +138,8 @@ class Run {
     if (options_.budget.passes > 0) return emitted < options_.budget.passes;
     if (options_.budget.seconds > 0) return emitted == 0 || RenderSeconds() < options_.budget.seconds;
     if (options_.budget.cpu_seconds > 0)
-      return emitted == 0 || ProcessCpuSeconds() - cpu_start_ - checkpoint_cpu_.load() < options_.budget.cpu_seconds;
+      return emitted == 0 ||
+             ProcessCpuSeconds() - cpu_start_ - checkpoint_cpu_.load() < options_.budget.cpu_seconds;
     return false;
   }
 

@@ -50,8 +50,8 @@ class ShardTest : public ::testing::Test {
   }
   void RunShards(const std::string& manifest, const std::string& out, int n, const std::string& extra) {
     for (int i = 0; i < n; ++i) {
-      const auto r = RunHaze("run " + manifest + " -q -o " + Out(out) + " --shard " + std::to_string(i) + "/" +
-                                 std::to_string(n) + extra,
+      const auto r = RunHaze("run " + manifest + " -q -o " + Out(out) + " --shard " + std::to_string(i) +
+                                 "/" + std::to_string(n) + extra,
                              Env());
       ASSERT_EQ(r.exit_code, 0) << r.output;
     }
@@ -92,7 +92,8 @@ TEST_F(ShardTest, BlockAccumulatedJobsMergeBitwiseToo) {
   // 200 passes: films sum in blocks of 2 (AccumulationBlock), shards start on
   // block boundaries, checkpoint 101 falls inside a block.
   json m = ShardCheck();
-  m["methods"] = {{{"id", "volpath"}, {"integrator", "volpath"}}, {{"id", "lt"}, {"integrator", "lighttrace"}}};
+  m["methods"] = {{{"id", "volpath"}, {"integrator", "volpath"}},
+                  {{"id", "lt"}, {"integrator", "lighttrace"}}};
   m["budget"] = {{"passes", 200}};
   m["checkpoints"] = {{"passes", {50, 101, 200}}};
   const std::string manifest = Write(m);
@@ -197,13 +198,14 @@ TEST_F(ShardTest, TimeBudgetsSplitAsCoreSecondsAndTheReportSaysSo) {
   ASSERT_EQ(merged.exit_code, 0) << merged.output;
   const json job = Read(Out("t/jobs/sphere.volpath.s1/image.json"));
   EXPECT_EQ(job["budget_accounting"]["mode"], "core-seconds");
-  EXPECT_DOUBLE_EQ(job["budget_accounting"]["budget_core_seconds"].get<double>(), 0.3);  // 2 x 0.15 x 1 thread
+  EXPECT_DOUBLE_EQ(job["budget_accounting"]["budget_core_seconds"].get<double>(),
+                   0.3);  // 2 x 0.15 x 1 thread
   ASSERT_EQ(job["shards"].size(), 2u);
   EXPECT_EQ(job["shards"][1]["first_pass"], int64_t(1) << 32);  // disjoint random streams
   EXPECT_EQ(job["passes"],
             job["shards"][0]["passes"].get<int64_t>() + job["shards"][1]["passes"].get<int64_t>());
-  EXPECT_DOUBLE_EQ(job["cpu_seconds"].get<double>(),
-                   job["shards"][0]["cpu_seconds"].get<double>() + job["shards"][1]["cpu_seconds"].get<double>());
+  EXPECT_DOUBLE_EQ(job["cpu_seconds"].get<double>(), job["shards"][0]["cpu_seconds"].get<double>() +
+                                                         job["shards"][1]["cpu_seconds"].get<double>());
   const json r = Read(Out("t/results.json"));
   EXPECT_NE(r["sharding"]["summary"].get<std::string>().find("core-seconds"), std::string::npos);
   EXPECT_EQ(r["jobs"][0]["status"], "done");

@@ -45,7 +45,8 @@ std::string Script() { return std::string(HAZE_SOURCE_DIR) + "/scripts/slurm_loc
 class SlurmClusterTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const bool required = std::getenv("HAZE_REQUIRE_SLURM") && std::string(std::getenv("HAZE_REQUIRE_SLURM")) == "1";
+    const bool required =
+        std::getenv("HAZE_REQUIRE_SLURM") && std::string(std::getenv("HAZE_REQUIRE_SLURM")) == "1";
     const auto available = Shell(Script() + " available");
     std::string why;
     if (available.exit_code != 0) why = available.output;
@@ -64,8 +65,9 @@ class SlurmClusterTest : public ::testing::Test {
   }
 
   std::string Env() const {
-    return "SLURM_CONF=" + (cluster_ / "slurm.conf").string() + " HAZE_REFERENCE_DIR=" +
-           (dir_.path() / "refs").string() + " HAZE_CACHE_DIR=" + (dir_.path() / "tables").string();
+    return "SLURM_CONF=" + (cluster_ / "slurm.conf").string() +
+           " HAZE_REFERENCE_DIR=" + (dir_.path() / "refs").string() +
+           " HAZE_CACHE_DIR=" + (dir_.path() / "tables").string();
   }
 
   // Waits until Slurm job `id` has left the queue; returns its final state.
@@ -104,8 +106,8 @@ TEST_F(SlurmClusterTest, ShardArrayAndMergeJobReproduceTheLocalRun) {
   const auto run = RunHaze("run " + manifest.string() + " -q -o " + local.string() + only, Env());
   ASSERT_EQ(run.exit_code, 0) << run.output;
 
-  const std::string submit = "submit " + manifest.string() + " --slurm -n 4 --split passes --array-limit 2 -o " +
-                             remote.string() + only;
+  const std::string submit = "submit " + manifest.string() +
+                             " --slurm -n 4 --split passes --array-limit 2 -o " + remote.string() + only;
   // Shard 2 left out, as if its task had failed: the merge job must refuse.
   const auto partial = RunHaze(submit + " --tasks 0,1,3", Env());
   ASSERT_EQ(partial.exit_code, 0) << partial.output;

@@ -92,11 +92,11 @@ TEST(ExactSums, TermsFarBelowTheLargestAreDroppedWhateverTheOrder) {
   small.Add(0, 3.0);
   a.Merge(small);
   EXPECT_TRUE(a == b);
-  // Within 2^40 of the largest term, nothing is lost (and 1 + 2^-52 is exact).
+  // Bits 2^-62 below the largest term are kept: 1 + 2^-52 next to 2^10.
   ExactSums c(1);
-  c.Add(0, std::ldexp(1.0, 40));
+  c.Add(0, std::ldexp(1.0, 10));
   c.Add(0, 1.0 + std::ldexp(1.0, -52));
-  c.Add(0, -std::ldexp(1.0, 40));
+  c.Add(0, -std::ldexp(1.0, 10));
   EXPECT_EQ(c.Value(0), 1.0 + std::ldexp(1.0, -52));
   // ValueWithTerm reads as if the term were added, and changes nothing.
   const ExactSums before = c;
@@ -141,8 +141,7 @@ TEST(ExactSums, FilmsMergedFromPassRangesEqualTheFilmOfAllPasses) {
   }
   // Block 1: any cuts. Block 4: cuts on block boundaries (shard_plan.h), the
   // last range ending mid-block as a job's last pass does.
-  for (const auto& [block, cut_sets] :
-       std::vector<std::pair<int, std::vector<std::vector<int>>>>{
+  for (const auto& [block, cut_sets] : std::vector<std::pair<int, std::vector<std::vector<int>>>>{
            {1, {{0, 40}, {0, 13, 40}, {0, 1, 2, 39, 40}}}, {4, {{0, 38}, {0, 12, 38}, {0, 4, 8, 36, 38}}}}) {
     const int total = cut_sets[0].back();
     Film whole(layout, block);
