@@ -41,9 +41,9 @@ inline Rendered Render(const std::string& scene_json, const std::string& integra
   settings.min_order = p.Int("min_order");
   settings.max_order = p.Int("max_order");
   auto integ = entry.factory(*r.scene, settings, p);
-  r.film = Film(settings.layout);
   PipelineOptions options;
   options.budget.passes = passes;
+  r.film = Film(settings.layout, AccumulationBlock(options.budget));  // as render jobs accumulate
   std::unique_ptr<tbb::global_control> limit;
   if (threads > 0)
     limit =
@@ -93,9 +93,9 @@ inline MsRendered RenderMs(const std::string& scene_json, const std::string& int
     settings.tables = r.tables.get();
   }
   auto integ = entry.factory(*r.scene, settings, p);
-  r.film = Film(settings.layout);
   PipelineOptions options;
   options.budget.passes = passes;
+  r.film = Film(settings.layout, AccumulationBlock(options.budget));  // as render jobs accumulate
   RunPipeline(*integ, options, r.film);
   return r;
 }
