@@ -10,10 +10,10 @@
 #include <thread>
 
 #include <spdlog/spdlog.h>
-#include <xxhash.h>
 
 #include "engine/scene/scene.h"
 #include "engine/util/atomic_file.h"
+#include "engine/util/hash.h"
 #include "engine/util/json_params.h"
 #include "engine/util/version.h"
 #include "integrators/registry.h"
@@ -27,12 +27,6 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
-
-std::string Hex64(uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
 
 // The first line of `path` that starts with `prefix`, after it; "" if none.
 std::string FieldOf(const char* path, const std::string& prefix) {
@@ -191,7 +185,7 @@ std::string JobHash(const ExperimentJob& job, const Manifest& m, const ScenePoin
       {"metrics", {m.metrics.layers, m.metrics.mask, m.metrics.epsilon, m.metrics.firefly_k}},
       {"version", kVersion}};
   const std::string s = identity.dump();
-  return Hex64(XXH64(s.data(), s.size(), 0));
+  return Hex64(Xxh64(s));
 }
 
 json JobEntry(const ExperimentJob& job, const std::string& status, const json& sidecar,

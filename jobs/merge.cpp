@@ -133,25 +133,31 @@ json MergedCheckpoints(const ExperimentState& state, size_t job, const std::vect
     return nullptr;
   };
   if (m.budget.passes > 0) {
-    for (int64_t k : m.checkpoints.passes) {
+    // Ascending k: the pieces that end by k join a running prefix, read once.
+    std::vector<int64_t> ks = m.checkpoints.passes;
+    std::sort(ks.begin(), ks.end());
+    std::optional<Film> prefix;
+    double prefix_seconds = 0, prefix_cpu = 0;
+    size_t done = 0;  // pieces in the prefix
+    for (int64_t k : ks) {
       if (k <= 0 || k > m.budget.passes) continue;
-      std::optional<Film> film;
-      double seconds = 0, cpu = 0;
-      for (const Piece& p : pieces) {
-        const int64_t a = p.plan.first_pass, n = p.plan.budget.passes;
-        if (a + n <= k) {
-          Accumulate(film, ReadFilm(p.Final()));
-          seconds += p.meta.value("wall_seconds", 0.0);
-          cpu += p.meta.value("cpu_seconds", 0.0);
-        } else if (a < k) {
-          const json* cp =
-              snapshot_where(p, [&](const json& c) { return c.value("passes", int64_t(0)) == k - a; });
-          if (!cp)
-            throw std::runtime_error(p.Final().string() + ": no snapshot at pass " + std::to_string(k));
-          Accumulate(film, ReadFilm(p.job_dir / cp->at("file").get<std::string>()));
-          seconds += cp->value("seconds", 0.0);
-          cpu += cp->value("cpu_seconds", 0.0);
-        }
+      for (; done < pieces.size() && pieces[done].plan.first_pass + pieces[done].plan.budget.passes <= k;
+           ++done) {
+        Accumulate(prefix, ReadFilm(pieces[done].Final()));
+        prefix_seconds += pieces[done].meta.value("wall_seconds", 0.0);
+        prefix_cpu += pieces[done].meta.value("cpu_seconds", 0.0);
+      }
+      std::optional<Film> film = prefix;
+      double seconds = prefix_seconds, cpu = prefix_cpu;
+      if (done < pieces.size() && pieces[done].plan.first_pass < k) {  // k falls inside this piece
+        const Piece& p = pieces[done];
+        const int64_t local = k - p.plan.first_pass;
+        const json* cp =
+            snapshot_where(p, [&](const json& c) { return c.value("passes", int64_t(0)) == local; });
+        if (!cp) throw std::runtime_error(p.Final().string() + ": no snapshot at pass " + std::to_string(k));
+        Accumulate(film, ReadFilm(p.job_dir / cp->at("file").get<std::string>()));
+        seconds += cp->value("seconds", 0.0);
+        cpu += cp->value("cpu_seconds", 0.0);
       }
       if (film) out.push_back(state.Measure(job, *film, seconds, cpu));
     }

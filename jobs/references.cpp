@@ -4,8 +4,8 @@
 #include <fstream>
 
 #include <spdlog/spdlog.h>
-#include <xxhash.h>
 
+#include "engine/util/hash.h"
 #include "engine/util/json_params.h"
 #include "engine/util/version.h"
 #include "integrators/registry.h"
@@ -26,9 +26,7 @@ std::string ReferenceKey(const ReferenceRequest& r) {
                          {"seconds", r.spec->budget.seconds}, {"seed", r.spec->seed},
                          {"order_layers", r.order_layers},    {"version", kVersion}};
   const std::string s = identity.dump();
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(XXH64(s.data(), s.size(), 0)));
-  return buf;
+  return Hex64(Xxh64(s));
 }
 
 namespace {

@@ -8,11 +8,11 @@
 #include <spdlog/spdlog.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
-#include <xxhash.h>
 
 #include "engine/film/film_file.h"
 #include "engine/film/image_io.h"
 #include "engine/util/atomic_file.h"
+#include "engine/util/hash.h"
 #include "engine/util/progress.h"
 #include "engine/util/version.h"
 #include "integrators/registry.h"
@@ -31,12 +31,6 @@ namespace {
 // to it; never 0, so a job whose tables ate its budget still renders a pass.
 double ChargedSeconds(double budget, double table_seconds) { return std::max(1e-9, budget - table_seconds); }
 
-std::string Hex64(uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
 std::string UtcNow() {
   const std::time_t t = std::time(nullptr);
   char buf[32];
@@ -54,7 +48,7 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["scene_hash"] = Hex64(scene.hash);
   j["integrator"] = req.integrator;
   j["params"] = params.ToJson();
-  j["params_hash"] = Hex64(XXH64(params_text.data(), params_text.size(), 0));
+  j["params_hash"] = Hex64(Xxh64(params_text));
   j["seed"] = req.seed;
   j["first_pass"] = req.first_pass;
   j["passes"] = film.passes();

@@ -5,10 +5,10 @@
 
 #include <spdlog/spdlog.h>
 #include <tbb/info.h>
-#include <xxhash.h>
 
 #include "engine/film/film_file.h"
 #include "engine/util/atomic_file.h"
+#include "engine/util/hash.h"
 #include "engine/util/json_params.h"
 #include "jobs/experiment_state.h"
 #include "jobs/render_job.h"
@@ -21,9 +21,7 @@ using json = nlohmann::json;
 std::string ShardPlanHash(const Manifest& m, const std::string& only, int count, ShardSplit split) {
   const std::string s =
       json{{"manifest", m.json}, {"only", only}, {"count", count}, {"split", ShardSplitName(split)}}.dump();
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(XXH64(s.data(), s.size(), 0)));
-  return buf;
+  return Hex64(Xxh64(s));
 }
 
 namespace {

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -60,6 +61,15 @@ std::string JobId(const std::string& out, const std::string& command) {
   return m[1];
 }
 
+// A Slurm job name from a manifest name (which may hold spaces or quotes):
+// letters, digits, '_', '-' and '.', the rest as '_'.
+std::string JobName(const std::string& name) {
+  std::string out;
+  for (char c : name)
+    out += std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' ? c : '_';
+  return out;
+}
+
 std::string EnvExports() {
   std::string s;
   for (const char* name : {"HAZE_REFERENCE_DIR", "HAZE_CACHE_DIR", "XDG_CACHE_HOME"})
@@ -110,7 +120,7 @@ SubmitResult SubmitSlurm(const SubmitOptions& o) {
   if (o.cpus_per_task > 0) directive("--cpus-per-task=" + std::to_string(o.cpus_per_task));
 
   std::string array = head;
-  array += "#SBATCH --job-name=haze-" + m.name + "\n";
+  array += "#SBATCH --job-name=haze-" + JobName(m.name) + "\n";
   array += "#SBATCH --array=0-" + std::to_string(o.shards - 1) +
            (o.array_limit > 0 ? "%" + std::to_string(o.array_limit) : "") + "\n";
   array += "#SBATCH --output=" + (slurm / "shard-%a.out").string() + "\n";
@@ -123,7 +133,7 @@ SubmitResult SubmitSlurm(const SubmitOptions& o) {
 
   std::string merge = "#!/bin/bash\n";
   if (!o.partition.empty()) merge += "#SBATCH --partition=" + o.partition + "\n";
-  merge += "#SBATCH --job-name=haze-" + m.name + "-merge\n";
+  merge += "#SBATCH --job-name=haze-" + JobName(m.name) + "-merge\n";
   merge += "#SBATCH --output=" + (slurm / "merge.out").string() + "\n";
   merge += "# Written by `haze submit`; runs after every shard task succeeded (afterok).\n";
   merge += "set -euo pipefail\n" + EnvExports();

@@ -1,6 +1,5 @@
 #include "mstables/table_file.h"
 
-#include <xxhash.h>
 #include <zstd.h>
 
 #include <cmath>
@@ -15,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/util/atomic_file.h"
+#include "engine/util/hash.h"
 #include "engine/util/json_params.h"
 #include "engine/util/version.h"
 #include "mstables/table_builder.h"
@@ -33,15 +33,6 @@ constexpr int kZstdLevel = 19;
 // bound keeps a garbage file from being read whole in search of a newline.
 constexpr size_t kMaxHeaderBytes = 1 << 16;
 constexpr const char* kHeaderChecksumKey = "header_xxh64";
-
-std::string Hex64(uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
-uint64_t Hash(const void* data, size_t size) { return XXH64(data, size, 0); }
-uint64_t Hash(const std::string& s) { return Hash(s.data(), s.size()); }
 
 [[noreturn]] void Fail(const std::string& path, const std::string& what) {
   throw std::runtime_error(path + ": " + what);
@@ -73,7 +64,7 @@ json DefinitionJson(const TableDefinition& def) {
 // without the checksum field itself; parsing and dumping again reproduces it.
 uint64_t HeaderChecksum(json header) {
   header.erase(kHeaderChecksumKey);
-  return Hash(header.dump());
+  return Xxh64(header.dump());
 }
 
 // Typed access by JSON pointer, with errors naming the pointer.
@@ -254,7 +245,7 @@ std::string DefinitionKey(const TableDefinition& def, double tolerance) {
   const json key = {{"format_version", kTableFormatVersion},
                     {"definition", DefinitionJson(def)},
                     {"tolerance", Canonical(tolerance)}};
-  return Hex64(Hash(key.dump()));
+  return Hex64(Xxh64(key.dump()));
 }
 
 void WriteTableFile(const std::string& path, const MsTable& table, const TableBuildStats& stats,
@@ -290,8 +281,8 @@ void WriteTableFile(const std::string& path, const MsTable& table, const TableBu
                   {{"compression", "zstd"},
                    {"compressed_bytes", packed.size()},
                    {"uncompressed_bytes", raw.size()},
-                   {"xxh64", Hex64(Hash(raw.data(), raw.size()))},
-                   {"compressed_xxh64", Hex64(Hash(packed.data(), packed.size()))}}}};
+                   {"xxh64", Hex64(Xxh64(raw.data(), raw.size()))},
+                   {"compressed_xxh64", Hex64(Xxh64(packed.data(), packed.size()))}}}};
   header[kHeaderChecksumKey] = Hex64(HeaderChecksum(header));
   const std::string head = std::string(kTableFileMagic) + header.dump() + "\n";
 
@@ -325,7 +316,7 @@ MsTable ReadTableFile(const std::string& path, TableFileInfo* info_out) {
   std::vector<char> packed(size_t(info.compressed_bytes));
   in.read(packed.data(), std::streamsize(packed.size()));
   if (in.gcount() != std::streamsize(packed.size())) Fail(path, "truncated payload (short read)");
-  if (Hash(packed.data(), packed.size()) != info.compressed_xxh64)
+  if (Xxh64(packed.data(), packed.size()) != info.compressed_xxh64)
     Fail(path, "checksum mismatch in the compressed payload: the file is corrupt");
 
   // The frame's own size must agree before anything is allocated for it.
@@ -340,7 +331,7 @@ MsTable ReadTableFile(const std::string& path, TableFileInfo* info_out) {
   if (ZSTD_isError(n)) Fail(path, std::string("zstd: ") + ZSTD_getErrorName(n));
   if (n != raw.size())
     Fail(path, "zstd: decompressed " + std::to_string(n) + " bytes, expected " + std::to_string(raw.size()));
-  if (Hash(raw.data(), raw.size()) != info.payload_xxh64)
+  if (Xxh64(raw.data(), raw.size()) != info.payload_xxh64)
     Fail(path, "checksum mismatch in the uncompressed payload: the file is corrupt");
 
   MsTable table;

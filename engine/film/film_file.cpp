@@ -1,6 +1,5 @@
 #include "engine/film/film_file.h"
 
-#include <xxhash.h>
 #include <zstd.h>
 
 #include <bit>
@@ -11,6 +10,7 @@
 #include <vector>
 
 #include "engine/util/atomic_file.h"
+#include "engine/util/hash.h"
 #include "engine/util/version.h"
 
 namespace haze {
@@ -27,22 +27,13 @@ constexpr int kZstdLevel = 3;
 constexpr size_t kMaxHeaderBytes = 1 << 20;
 constexpr const char* kHeaderChecksumKey = "header_xxh64";
 
-std::string Hex64(uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
-uint64_t Hash(const void* data, size_t size) { return XXH64(data, size, 0); }
-
 [[noreturn]] void Fail(const fs::path& path, const std::string& what) {
   throw std::runtime_error(path.string() + ": " + what);
 }
 
 uint64_t HeaderChecksum(json header) {
   header.erase(kHeaderChecksumKey);
-  const std::string s = header.dump();
-  return Hash(s.data(), s.size());
+  return Xxh64(header.dump());
 }
 
 template <typename T>
@@ -124,8 +115,8 @@ void WriteFilmFile(const fs::path& path, const Film& open_film, const json& meta
                   {{"compression", "zstd"},
                    {"compressed_bytes", packed.size()},
                    {"uncompressed_bytes", raw.size()},
-                   {"xxh64", Hex64(Hash(raw.data(), raw.size()))},
-                   {"compressed_xxh64", Hex64(Hash(packed.data(), packed.size()))}}}};
+                   {"xxh64", Hex64(Xxh64(raw.data(), raw.size()))},
+                   {"compressed_xxh64", Hex64(Xxh64(packed.data(), packed.size()))}}}};
   header[kHeaderChecksumKey] = Hex64(HeaderChecksum(header));
   const std::string head = std::string(kFilmFileMagic) + header.dump() + "\n";
   WriteFileAtomically(path, [&](const fs::path& tmp) {
@@ -180,7 +171,7 @@ FilmFile ReadFilmFile(const fs::path& path) {
   std::vector<char> packed(static_cast<size_t>(compressed));
   in.read(packed.data(), std::streamsize(packed.size()));
   if (in.gcount() != std::streamsize(packed.size())) Fail(path, "truncated payload (short read)");
-  if (Hex64(Hash(packed.data(), packed.size())) != compressed_xxh)
+  if (Hex64(Xxh64(packed.data(), packed.size())) != compressed_xxh)
     Fail(path, "checksum mismatch in the compressed payload: the file is corrupt");
   const size_t values = size_t(layout.num_layers()) * size_t(layout.num_pixels()) * 3;
   const size_t expected = 2 * values * (sizeof(int32_t) + ExactSums::kBins * sizeof(int64_t));
@@ -192,7 +183,7 @@ FilmFile ReadFilmFile(const fs::path& path) {
   std::vector<uint8_t> raw(expected);
   const size_t n = ZSTD_decompress(raw.data(), raw.size(), packed.data(), packed.size());
   if (ZSTD_isError(n) || n != raw.size()) Fail(path, "zstd: cannot decompress the payload");
-  if (Hex64(Hash(raw.data(), raw.size())) != xxh)
+  if (Hex64(Xxh64(raw.data(), raw.size())) != xxh)
     Fail(path, "checksum mismatch in the uncompressed payload: the file is corrupt");
 
   size_t at = 0;

@@ -13,9 +13,9 @@ struct CommandResult {
   std::string output;  // stdout and stderr
 };
 
-/// `env` is prepended to the command line (VAR=value ...).
-inline CommandResult RunHaze(const std::string& args, const std::string& env = "") {
-  const std::string cmd = env + " " + std::string(HAZE_BINARY) + " " + args + " 2>&1";
+/// Runs a shell command line; its stdout and stderr are captured together.
+inline CommandResult RunCommand(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   CommandResult r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return r;
@@ -24,6 +24,11 @@ inline CommandResult RunHaze(const std::string& args, const std::string& env = "
   const int status = pclose(pipe);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+/// The haze binary under test; `env` is prepended to the command line (VAR=value ...).
+inline CommandResult RunHaze(const std::string& args, const std::string& env = "") {
+  return RunCommand(env + " " + std::string(HAZE_BINARY) + " " + args);
 }
 
 }  // namespace haze::test

@@ -7,7 +7,6 @@
 // Needs root and the Slurm packages (scripts/setup.sh installs them). Where
 // they are missing the test is skipped, unless HAZE_REQUIRE_SLURM=1 (set by
 // scripts/test.sh, so CI runs it) makes that a failure. ctest label: slurm.
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -25,20 +24,10 @@
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
+using haze::test::RunCommand;
 using haze::test::RunHaze;
 
 namespace {
-
-haze::test::CommandResult Shell(const std::string& command) {
-  haze::test::CommandResult r;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, pipe)) r.output.append(buf, n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
 
 std::string Script() { return std::string(HAZE_SOURCE_DIR) + "/scripts/slurm_local.sh"; }
 
@@ -47,7 +36,7 @@ class SlurmClusterTest : public ::testing::Test {
   void SetUp() override {
     const bool required =
         std::getenv("HAZE_REQUIRE_SLURM") && std::string(std::getenv("HAZE_REQUIRE_SLURM")) == "1";
-    const auto available = Shell(Script() + " available");
+    const auto available = RunCommand(Script() + " available");
     std::string why;
     if (available.exit_code != 0) why = available.output;
     if (why.empty() && ::getuid() != 0) why = "starting slurmd needs root";
@@ -56,12 +45,12 @@ class SlurmClusterTest : public ::testing::Test {
       GTEST_SKIP() << "Slurm cannot run here: " << why;
     }
     cluster_ = dir_.path() / "cluster";
-    const auto started = Shell(Script() + " start " + cluster_.string());
+    const auto started = RunCommand(Script() + " start " + cluster_.string());
     ASSERT_EQ(started.exit_code, 0) << started.output;
     running_ = true;
   }
   void TearDown() override {
-    if (running_) Shell(Script() + " stop " + cluster_.string());
+    if (running_) RunCommand(Script() + " stop " + cluster_.string());
   }
 
   std::string Env() const {
@@ -74,11 +63,11 @@ class SlurmClusterTest : public ::testing::Test {
   std::string WaitFor(const std::string& id) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
     while (std::chrono::steady_clock::now() < deadline) {
-      const auto q = Shell(Env() + " squeue -h -j " + id + " -o %T");
+      const auto q = RunCommand(Env() + " squeue -h -j " + id + " -o %T");
       if (q.exit_code == 0 && q.output.find_first_not_of(" \n") == std::string::npos) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(300));
     }
-    const auto show = Shell(Env() + " scontrol -o show job " + id);
+    const auto show = RunCommand(Env() + " scontrol -o show job " + id);
     const auto at = show.output.find("JobState=");
     return at == std::string::npos ? "UNKNOWN (" + show.output + ")"
                                    : show.output.substr(at + 9, show.output.find(' ', at) - at - 9);
