@@ -14,6 +14,15 @@ option(HAZE_BUILD_TESTS "Build the test suite" ON)
 option(HAZE_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 option(HAZE_WERROR "Treat warnings as errors" OFF)
 option(HAZE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; with ASan and UBSan)" OFF)
+option(HAZE_TSAN "Build with ThreadSanitizer (the flow-graph tests: cmake --preset tsan)" OFF)
+
+if(HAZE_TSAN AND (HAZE_SANITIZE OR HAZE_FUZZ))
+  message(FATAL_ERROR "HAZE_TSAN cannot be combined with HAZE_SANITIZE or HAZE_FUZZ (ASan and TSan exclude each other)")
+endif()
+if(HAZE_TSAN AND HAZE_BUILD_BENCH)
+  message(STATUS "HAZE_TSAN: turning HAZE_BUILD_BENCH off")
+  set(HAZE_BUILD_BENCH OFF CACHE BOOL "Build the Google Benchmark micro-benchmarks" FORCE)
+endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -25,6 +34,13 @@ if(HAZE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(HAZE_TSAN)
+  # Use with an optimised build type (the tsan preset: RelWithDebInfo, -O2 -g).
+  # oneTBB is linked instrumented (below); Embree and the other Debian
+  # libraries are not: tests/tsan.supp says what that costs.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
 if(HAZE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "HAZE_FUZZ needs clang (cmake --preset fuzz)")
@@ -35,7 +51,23 @@ if(HAZE_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-find_package(TBB REQUIRED)
+if(HAZE_TSAN)
+  # TSan sees synchronisation only in instrumented code. Debian's libtbb is not,
+  # so every hand-over between oneTBB tasks would be reported as a race on
+  # haze's data: link a oneTBB built with -fsanitize=thread instead (scripts/
+  # setup.sh tsan builds one from Debian's source). Searched for on every
+  # configure, so a cached system TBB_DIR cannot stand in for it.
+  set(HAZE_TSAN_TBB_PREFIX "${CMAKE_BINARY_DIR}/onetbb" CACHE PATH
+      "Install prefix of a oneTBB built with -fsanitize=thread (HAZE_TSAN)")
+  unset(TBB_DIR CACHE)
+  find_package(TBB CONFIG QUIET PATHS ${HAZE_TSAN_TBB_PREFIX} NO_DEFAULT_PATH)
+  if(NOT TBB_FOUND)
+    message(FATAL_ERROR "HAZE_TSAN needs a oneTBB built with ThreadSanitizer in "
+            "HAZE_TSAN_TBB_PREFIX (${HAZE_TSAN_TBB_PREFIX}): run scripts/setup.sh tsan, which builds it there")
+  endif()
+else()
+  find_package(TBB REQUIRED)
+endif()
 find_package(embree 3 REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(nlohmann_json REQUIRED)

@@ -77,6 +77,7 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       e.summary = "particle tracing from the lights, connected to the camera and splatted";
       e.params = LightTraceIntegrator::Params();
       e.stages = {"light_pass", "finish_pass"};
+      e.measures_flux = true;
       e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
         return std::unique_ptr<Integrator>(new LightTraceIntegrator(s, r, p));
       };
@@ -127,6 +128,16 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
         common.insert(common.end(), tables.begin(), tables.end());
       }
       e.params.insert(e.params.begin(), common.begin(), common.end());
+      if (!e.measures_flux) {
+        // A camera-side estimator would read a flux meter as an orthographic view.
+        e.factory = [name = e.name, make = std::move(e.factory)](const Scene& s, const RenderSettings& r,
+                                                                 const IntegratorParams& p) {
+          if (s.camera.type == Camera::Type::kFluxMeter)
+            throw std::invalid_argument(name + " cannot measure a flux_meter camera (scene " + s.file +
+                                        "): only lighttrace splats into one");
+          return make(s, r, p);
+        };
+      }
     }
     return t;
   }();

@@ -51,6 +51,7 @@ struct IntegratorEntry {
   std::vector<std::string> stages;  // pipeline nodes it uses, e.g. {"gather"}
   bool uses_ms_tables = false;
   bool uses_point_tables = true;  // with uses_ms_tables: false if only segment tables are read
+  bool measures_flux = false;     // can splat into a flux-meter camera (light tracers)
   IntegratorFactory factory;
 };
 

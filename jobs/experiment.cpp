@@ -97,6 +97,10 @@ ExperimentSummary RunExperiment(const ExperimentOptions& o) {
       ++summary.done;
     } catch (const std::exception& e) {
       spdlog::error("job {} failed: {}", job.id, e.what());
+      // What it wrote is no result (--resume redoes the job), and on a full disk it holds the space that
+      // results.json needs.
+      std::error_code ignored;
+      fs::remove_all(job_dir, ignored);
       state.SetJob(i, "failed", json{{"error", e.what()}});
       ++summary.failed;
     }

@@ -7,6 +7,9 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <iterator>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -280,9 +283,13 @@ json GroupEntries(const std::vector<ExperimentJob>& jobs, const std::vector<json
   return out;
 }
 
+// Not fs::copy_file: libstdc++ reports a copy that a full disk cuts short as "Input/output error", naming
+// only the temporary file; WriteBytesAtomically names `to` and says "No space left on device".
 void CopyAtomically(const fs::path& from, const fs::path& to) {
-  WriteFileAtomically(
-      to, [&](const fs::path& tmp) { fs::copy_file(from, tmp, fs::copy_options::overwrite_existing); });
+  std::ifstream in(from, std::ios::binary);
+  const std::string bytes(std::istreambuf_iterator<char>(in), {});
+  if (!in.is_open() || in.bad()) throw std::runtime_error("cannot read '" + from.string() + "'");
+  WriteBytesAtomically(to, {bytes});
 }
 
 std::string BudgetText(const RenderBudget& b) {

@@ -94,6 +94,11 @@ void WriteRenderOutputs(const std::string& exr_path, const Film& film, const nlo
   }
   image.attributes["haze.params"] = sidecar.at("params").dump();
   WriteExr(exr_path, image);
+  // An earlier sidecar and preview describe an EXR that is gone: they must not outlive a failure below (a
+  // full disk) and pass for the new EXR's.
+  std::error_code ignored;
+  fs::remove(SidecarPath(exr_path), ignored);
+  fs::remove(PreviewPath(exr_path), ignored);
   WritePngPreview(PreviewPath(exr_path), image.layers[size_t(kColorLayer)], png_exposure);
   // The sidecar goes last: its presence with "complete" says the EXR is whole.
   WriteTextAtomically(SidecarPath(exr_path), sidecar.dump(2) + "\n");

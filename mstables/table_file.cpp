@@ -9,6 +9,7 @@
 #include <fstream>
 #include <limits>
 #include <stdexcept>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -286,15 +287,8 @@ void WriteTableFile(const std::string& path, const MsTable& table, const TableBu
   header[kHeaderChecksumKey] = Hex64(HeaderChecksum(header));
   const std::string head = std::string(kTableFileMagic) + header.dump() + "\n";
 
-  WriteFileAtomically(path, [&](const std::filesystem::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) Fail(tmp.string(), "cannot open for writing");
-    out.write(head.data(), std::streamsize(head.size()));
-    out.write(packed.data(), std::streamsize(packed.size()));
-    out.flush();
-    // After the flush, so that a full disk fails here and not as a short file.
-    if (!out) Fail(tmp.string(), "write error");
-  });
+  // A full disk fails here, naming `path` and the reason, and not as a short file.
+  WriteBytesAtomically(path, {head, std::string_view(packed.data(), packed.size())});
 }
 
 TableFileInfo ReadTableFileInfo(const std::string& path) {

@@ -17,6 +17,18 @@ foreach(family unit stat physics e2e slurm)
   endif()
 endforeach()
 
+# The published cases again at 10x their budgets (tests/physics/
+# published_cases_test.cpp): label "long", left out of the default presets;
+# run them with `ctest --preset long`.
+if(TARGET haze_physics_tests)
+  gtest_discover_tests(haze_physics_tests
+    WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+    TEST_FILTER "PublishedCases*"
+    TEST_PREFIX "long."
+    PROPERTIES LABELS long ENVIRONMENT HAZE_TEST_SCALE=10
+    DISCOVERY_TIMEOUT 60)
+endif()
+
 if(HAZE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)

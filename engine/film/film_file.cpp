@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
+#include <string_view>
 #include <vector>
 
 #include "engine/util/atomic_file.h"
@@ -119,14 +120,8 @@ void WriteFilmFile(const fs::path& path, const Film& open_film, const json& meta
                    {"compressed_xxh64", Hex64(Xxh64(packed.data(), packed.size()))}}}};
   header[kHeaderChecksumKey] = Hex64(HeaderChecksum(header));
   const std::string head = std::string(kFilmFileMagic) + header.dump() + "\n";
-  WriteFileAtomically(path, [&](const fs::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) Fail(tmp, "cannot open for writing");
-    out.write(head.data(), std::streamsize(head.size()));
-    out.write(packed.data(), std::streamsize(packed.size()));
-    out.flush();
-    if (!out) Fail(tmp, "write error");  // a full disk fails here, not as a short file
-  });
+  // A full disk fails here, naming `path` and the reason, not as a short file.
+  WriteBytesAtomically(path, {head, std::string_view(packed.data(), packed.size())});
 }
 
 json ReadFilmFileMeta(const fs::path& path) {

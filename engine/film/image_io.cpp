@@ -11,12 +11,15 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <fstream>
 #include <set>
 #include <stdexcept>
+#include <string_view>
 
 #include "engine/util/atomic_file.h"
 
@@ -166,6 +169,7 @@ void WriteExr(const std::filesystem::path& path, const ImageFile& image) {
 
       // Own the std::ofstream so its state can be checked after OutputFile is destroyed: the destructor
       // writes the line offset table and swallows any error, which would otherwise go unnoticed.
+      errno = 0;  // the stream keeps no error code: errno, when set, holds the reason of a failed write
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
       if (!out) throw std::runtime_error("cannot open temporary file '" + tmp.string() + "'");
       {
@@ -175,7 +179,10 @@ void WriteExr(const std::filesystem::path& path, const ImageFile& image) {
         file.writePixels(height);
       }
       out.flush();
-      if (!out) throw std::runtime_error("error writing temporary file '" + tmp.string() + "'");
+      out.close();
+      if (!out)
+        throw std::runtime_error(std::string("write failed: ") +
+                                 (errno ? std::strerror(errno) : "I/O error"));
     });
   } catch (const std::exception& e) {
     throw PathError("cannot write EXR", path, e.what());
@@ -279,16 +286,11 @@ std::vector<uint8_t> EncodePng(const ImageLayer& layer, double exposure_stops) {
 }
 
 void WritePngPreview(const std::filesystem::path& path, const ImageLayer& layer, double exposure_stops) {
-  const std::vector<uint8_t> bytes = ToSrgb8(layer, exposure_stops);
-  try {
-    WriteFileAtomically(path, [&](const std::filesystem::path& tmp) {
-      if (!stbi_write_png(tmp.c_str(), layer.width, layer.height, 3, bytes.data(), 3 * layer.width)) {
-        throw std::runtime_error("stbi_write_png failed for '" + tmp.string() + "'");
-      }
-    });
-  } catch (const std::exception& e) {
-    throw PathError("cannot write PNG", path, e.what());
-  }
+  // Encoded in memory (caller mistakes stay std::invalid_argument), then written checked: stbi_write_png
+  // ignores fwrite and fclose errors, so a full disk would leave a truncated PNG. The write's errors name
+  // the path and the reason: "cannot write '<path>': No space left on device".
+  const std::vector<uint8_t> png = EncodePng(layer, exposure_stops);
+  WriteBytesAtomically(path, {std::string_view(reinterpret_cast<const char*>(png.data()), png.size())});
 }
 
 }  // namespace haze

@@ -410,8 +410,19 @@ bool Accel::Intersect(const Ray& ray, SurfaceHit* hit) const {
   } else {
     hit->t = static_cast<double>(rh.ray.tfar);
     if (!(hit->t > 0 && hit->t < ray.tmax)) return false;  // Embree's interval is closed
-    hit->p = ray.At(hit->t);
     hit->n = s.normals[rh.hit.primID];
+    // Embree's float t is off by ~1e-7 of the ray's coordinates: from a
+    // camera 1e3 away, 1e-4, more than the surface offset of the rays that
+    // continue from the hit (SurfaceEpsilon), which then meet the same face
+    // again. The triangle's plane in double gives t to double precision.
+    const double denom = Dot(ray.d, hit->n);
+    if (denom != 0) {
+      const Vec3& v0 = s.positions[s.triangles[rh.hit.primID][0]];
+      const double t = Dot(v0 - ray.o, hit->n) / denom;
+      const double scale = hit->t + std::max({std::abs(ray.o.x), std::abs(ray.o.y), std::abs(ray.o.z)});
+      if (t > 0 && t < ray.tmax && std::abs(t - hit->t) <= 1e-5 * scale) hit->t = t;
+    }
+    hit->p = ray.At(hit->t);
     hit->prim = static_cast<int>(rh.hit.primID);
   }
   hit->shape = static_cast<int>(rh.hit.geomID);

@@ -32,11 +32,24 @@ Ray Camera::GenerateRay(double x, double y) const {
   if (type == Type::kPerspective) {
     ray.o = eye;
     ray.d = Normalize(frame.n + frame.s * (sx * half_w) + frame.t * (sy * half_h));
-  } else {
+  } else {  // a flux meter's "ray" is its orthographic view: only the light tracer measures it
     ray.o = eye + frame.s * (sx * half_w) + frame.t * (sy * half_h);
     ray.d = frame.n;
   }
   return ray;
+}
+
+int Camera::MeterCrossing(const Vec3& o, const Vec3& d, double t_end) const {
+  const double toward_face = Dot(d, frame.n);
+  if (!(toward_face < 0)) return -1;
+  const double t = Dot(eye - o, frame.n) / toward_face;
+  if (!(t > 0 && t < t_end)) return -1;
+  const Vec3 local = frame.ToLocal(o + d * t - eye);
+  const double sx = local.x / half_w, sy = local.y / half_h;
+  if (sx < -1 || sx >= 1 || sy <= -1 || sy > 1) return -1;
+  const int px = std::min(width - 1, int((sx + 1.0) * 0.5 * width));
+  const int py = std::min(height - 1, int((1.0 - sy) * 0.5 * height));
+  return py * width + px;
 }
 
 bool Camera::Connect(const Vec3& x, Connection* out) const {

@@ -1,4 +1,8 @@
-// Cameras: perspective (pinhole) and orthographic. Pixel (0, 0) is the top-left.
+// Cameras: perspective (pinhole) and orthographic, and the flux meter: a
+// rectangle framed like an orthographic view that measures the irradiance
+// on its face (power per unit area crossing it toward the face), which the
+// light tracer splats into (tests of total reflectance and transmittance).
+// Pixel (0, 0) is the top-left.
 #pragma once
 
 #include "engine/core/frame.h"
@@ -8,12 +12,12 @@
 namespace haze {
 
 struct Camera {
-  enum class Type { kPerspective, kOrthographic };
+  enum class Type { kPerspective, kOrthographic, kFluxMeter };
   Type type = Type::kPerspective;
   Vec3 eye{0, 0, 5}, target{0, 0, 0}, up{0, 1, 0};
   double fov_degrees = 40;      // perspective: full opening angle along fov_axis
   bool fov_horizontal = false;  // false: fov is vertical
-  double ortho_width = 2;       // orthographic: horizontal extent of the view, scene units
+  double ortho_width = 2;       // orthographic, flux meter: horizontal extent, scene units
   int width = 256, height = 256;
 
   // Derived by Finalize().
@@ -37,6 +41,14 @@ struct Camera {
   };
   /// False when x projects outside the image or lies behind the camera.
   bool Connect(const Vec3& x, Connection* out) const;
+
+  /// Flux meter: where the ray o + t d, 0 < t < t_end, crosses the meter
+  /// rectangle travelling toward its face (Dot(d, frame.n) < 0; the face
+  /// looks along frame.n, toward `target`). The pixel it crosses, or -1.
+  /// A particle of power P crossing adds P * MeterImportance() to it.
+  int MeterCrossing(const Vec3& o, const Vec3& d, double t_end) const;
+  /// Pixels per unit area of the meter rectangle: power -> irradiance.
+  double MeterImportance() const { return double(width) * double(height) / (4.0 * half_w * half_h); }
 };
 
 }  // namespace haze

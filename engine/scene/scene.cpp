@@ -76,19 +76,20 @@ void ParseResolution(const json& raw, ParamView& p, Camera* c) {
 
 Camera ParseCamera(const json& raw, ParamView p) {
   Camera c;
-  const bool perspective = p.Choice("type", {"perspective", "orthographic"}, "perspective") == "perspective";
+  const std::string type = p.Choice("type", {"perspective", "orthographic", "flux_meter"}, "perspective");
+  const bool perspective = type == "perspective";
   // The wrong projection's key gets a message that names the right one.
   if (perspective) {
     if (p.Has("extent")) p.Fail("extent", "a perspective camera has no extent; give \"fov\" (degrees)");
     CheckKeys(p, {"type", "eye", "target", "up", "fov", "fov_axis", "resolution"});
   } else {
-    if (p.Has("fov"))
-      p.Fail("fov", "an orthographic camera has no fov; give \"extent\" (view width, scene units)");
-    if (p.Has("fov_axis"))
-      p.Fail("fov_axis", "an orthographic camera has no fov_axis; \"extent\" is horizontal");
+    const std::string what = type == "orthographic" ? "an orthographic camera" : "a flux meter";
+    if (p.Has("fov")) p.Fail("fov", what + " has no fov; give \"extent\" (width, scene units)");
+    if (p.Has("fov_axis")) p.Fail("fov_axis", what + " has no fov_axis; \"extent\" is horizontal");
     CheckKeys(p, {"type", "eye", "target", "up", "extent", "resolution"});
   }
-  c.type = perspective ? Camera::Type::kPerspective : Camera::Type::kOrthographic;
+  c.type = perspective ? Camera::Type::kPerspective
+                       : (type == "orthographic" ? Camera::Type::kOrthographic : Camera::Type::kFluxMeter);
   c.eye = p.Vector("eye");
   c.target = p.Vector("target");
   c.up = p.Vector("up", Vec3(0, 1, 0));

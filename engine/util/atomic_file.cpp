@@ -1,10 +1,12 @@
 #include "engine/util/atomic_file.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdint>
-#include <fstream>
+#include <cstring>
 #include <stdexcept>
 #include <system_error>
 
@@ -19,6 +21,10 @@ std::filesystem::path TempPathFor(const std::filesystem::path& path) {
   std::filesystem::path tmp = path;
   tmp += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(n);
   return tmp;
+}
+
+[[noreturn]] void WriteError(const char* what, const std::filesystem::path& path, int error) {
+  throw std::runtime_error(std::string(what) + " '" + path.string() + "': " + std::strerror(error));
 }
 
 }  // namespace
@@ -42,15 +48,31 @@ void WriteFileAtomically(const std::filesystem::path& path,
   }
 }
 
-void WriteTextAtomically(const std::filesystem::path& path, const std::string& text) {
-  WriteFileAtomically(path, [&text](const std::filesystem::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot open '" + tmp.string() + "' for writing");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    // Check after flush so a full disk is reported instead of silently renaming a truncated file.
-    if (!out) throw std::runtime_error("error writing '" + tmp.string() + "'");
+void WriteBytesAtomically(const std::filesystem::path& path, std::initializer_list<std::string_view> parts) {
+  WriteFileAtomically(path, [&](const std::filesystem::path& tmp) {
+    // Plain write(2) rather than a stream: each error comes with its errno, and a short write is retried
+    // until the disk is full, which then fails here instead of renaming a truncated file into place.
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) WriteError("cannot create", path, errno);
+    for (const std::string_view part : parts) {
+      for (size_t done = 0; done < part.size();) {
+        const ssize_t n = ::write(fd, part.data() + done, part.size() - done);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) {
+          const int error = n < 0 ? errno : EIO;
+          ::close(fd);
+          WriteError("cannot write", path, error);
+        }
+        done += size_t(n);
+      }
+    }
+    // close() can report a deferred write error (NFS, quotas): it counts as one.
+    if (::close(fd) != 0 && errno != EINTR) WriteError("cannot write", path, errno);
   });
+}
+
+void WriteTextAtomically(const std::filesystem::path& path, const std::string& text) {
+  WriteBytesAtomically(path, {text});
 }
 
 }  // namespace haze

@@ -2,7 +2,9 @@
 
 #include <filesystem>
 #include <functional>
+#include <initializer_list>
 #include <string>
+#include <string_view>
 
 namespace haze {
 
@@ -13,7 +15,12 @@ namespace haze {
 void WriteFileAtomically(const std::filesystem::path& path,
                          const std::function<void(const std::filesystem::path& tmp)>& write);
 
-// Atomically replaces `path` with `text` (written verbatim, binary mode).
+// Atomically replaces `path` with `parts`, one after another (written verbatim, binary mode). Every
+// failure, a full disk or a short write included, throws std::runtime_error naming `path` and the reason,
+// e.g. "cannot write '/out/results.json': No space left on device"; `path` is then left untouched.
+void WriteBytesAtomically(const std::filesystem::path& path, std::initializer_list<std::string_view> parts);
+
+// Atomically replaces `path` with `text` (written verbatim, binary mode), as WriteBytesAtomically.
 void WriteTextAtomically(const std::filesystem::path& path, const std::string& text);
 
 }  // namespace haze

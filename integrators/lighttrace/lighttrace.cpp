@@ -32,6 +32,7 @@ std::vector<ParamSpec> LightTraceIntegrator::Params() {
        {},
        "maximum scattering events, surface + volume (-1: unlimited)"},
       {"rr_depth", T::kInt, "3", 0, 1e7, {}, "scattering events before Russian roulette starts"},
+      {"paths", T::kInt, "-1", -1, 1e9, {}, "light paths per pass (-1: one per pixel)"},
   };
 }
 
@@ -40,7 +41,8 @@ LightTraceIntegrator::LightTraceIntegrator(const Scene& scene, const RenderSetti
     : Integrator(scene, settings),
       max_depth_(params.Int("max_depth")),
       rr_depth_(params.Int("rr_depth")),
-      paths_per_pass_(settings.layout.num_pixels()),
+      paths_per_pass_(params.Int("paths") > 0 ? int64_t(params.Int("paths")) : settings.layout.num_pixels()),
+      meter_(scene.camera.type == Camera::Type::kFluxMeter),
       scene_center_((scene.bounds.lo + scene.bounds.hi) * 0.5),
       scene_radius_(scene.BoundingRadius()) {
   // Point and spot lights may sit inside media; directional lights shoot from
@@ -93,7 +95,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
   int order = 0, depth = 0;
   auto splat = [&](const Vec3& origin, const Camera::Connection& c, const RGB& value,
                    const MediumStack& stack) {
-    if (!OrderInRange(order) || value.IsBlack()) return;
+    if (meter_ || !OrderInRange(order) || value.IsBlack()) return;
     const RGB tr = ShadowTransmittance(scene_, origin, c.wi, c.distance, stack);
     if (tr.IsBlack()) return;
     const RGB v = value * tr * c.importance;
@@ -108,7 +110,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
     // The emitter itself as the camera sees it (s = 1, t = 1).
     Camera::Connection c;
     const Vec3 cam_origin = OffsetRayOrigin(em.p, em.n, em.n);
-    if (camera.Connect(em.p, &c) && Dot(c.wi, em.n) > 0) {
+    if (!meter_ && camera.Connect(em.p, &c) && Dot(c.wi, em.n) > 0) {
       const RGB le = scene_.shapes[size_t(light.shape)].emission;
       splat(cam_origin, c, le * (Dot(c.wi, em.n) * path_scale / em.pdf_pos),
             MediumStackAt(scene_, cam_origin));
@@ -117,14 +119,29 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
   RGB beta = em.beta * path_scale;
   const double beta_start = beta.MaxComponent();  // roulette on the throughput relative to emission
   Ray ray{origin, em.d, kInf};
+  // Flux meter: the particle's power where its path crosses the meter (its
+  // weight there, beta Tr / P(reaching it), in a medium).
+  auto meter_crossing = [&](double t_end, const Medium* medium) {
+    const int pixel = camera.MeterCrossing(ray.o, ray.d, t_end);
+    if (pixel < 0 || !OrderInRange(order)) return;
+    RGB power = beta;
+    if (medium) {
+      const double t = Dot(camera.eye - ray.o, camera.frame.n) / Dot(ray.d, camera.frame.n);
+      const RGB tr = medium->Transmittance(t);
+      power *= tr / FreeFlightDensity(*medium, tr, false);
+    }
+    splats.push_back({pixel, order, power * camera.MeterImportance()});
+  };
 
   while (true) {
     SurfaceHit hit;
     const bool found = scene_.Intersect(ray, &hit);
     const int medium_index = stack.Current();
+    if (medium_index < 0 && meter_) meter_crossing(found ? hit.t : kInf, nullptr);
     if (medium_index >= 0) {
       const Medium& medium = scene_.media[size_t(medium_index)];
       const FreeFlight flight = SampleFreeFlight(medium, found ? hit.t : kInf, rng);
+      if (meter_) meter_crossing(flight.t, &medium);
       beta *= flight.weight;
       if (beta.IsBlack()) break;
       if (flight.scattered) {
@@ -133,7 +150,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
         if (OrderBeyondRange(order) || (max_depth_ >= 0 && depth > max_depth_)) break;
         const Vec3 p = ray.At(flight.t);
         Camera::Connection c;
-        if (OrderInRange(order) && camera.Connect(p, &c))
+        if (!meter_ && OrderInRange(order) && camera.Connect(p, &c))
           splat(p, c, beta * HenyeyGreenstein(Dot(ray.d, c.wi), medium.g), stack);
         ray = Ray{p, SampleHenyeyGreenstein(ray.d, medium.g, {rng.Uniform(), rng.Uniform()}), kInf};
         if (depth >= rr_depth_ && !SurviveRussianRoulette(beta.MaxComponent() / beta_start, rng, beta)) break;
@@ -152,7 +169,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
     ++depth;
     if (max_depth_ >= 0 && depth > max_depth_) break;
     const Vec3 wo = -ray.d;
-    if (!IsSpecular(material)) {
+    if (!meter_ && !IsSpecular(material)) {
       Camera::Connection c;
       if (camera.Connect(hit.p, &c)) {
         const RGB f = EvalBsdf(material, wo, c.wi, hit.n) * std::abs(Dot(c.wi, hit.n));

@@ -7,6 +7,13 @@
 // Parameters (besides min_order / max_order):
 //   max_depth (int, -1)  maximum scattering events (surface + volume); -1: none
 //   rr_depth  (int, 3)   events before Russian roulette starts
+//   paths     (int, -1)  light paths per pass; -1: one per pixel
+//
+// With a flux-meter camera (scene format, "camera") the paths are not
+// connected to a camera: every path segment that crosses the meter toward
+// its face adds the particle's power there, per unit meter area, so a pixel
+// measures the irradiance on the meter (total reflectance or transmittance
+// of a slab, with the meter above or below it).
 //
 // Light paths carry importance's adjoint: refraction does not scale them by
 // 1/eta^2 (TransportMode::kImportance). A pass traces one light path per
@@ -46,6 +53,7 @@ class LightTraceIntegrator final : public Integrator {
   int max_depth_;
   int rr_depth_;
   int64_t paths_per_pass_;
+  bool meter_;  // the camera is a flux meter
   Vec3 scene_center_;
   double scene_radius_;
   std::vector<MediumStack> light_stacks_;  // delta lights: the media around their origin

@@ -243,6 +243,9 @@ TEST(BadScene, Camera) {
   j["camera"]["extent"] = -2;
   ExpectBad(j, "/camera/extent", "> 0");
   j = Base();
+  j["camera"]["type"] = "flux_meter";
+  ExpectBad(j, "/camera/fov", "a flux meter has no fov");
+  j = Base();
   j["camera"]["type"] = "fisheye";
   ExpectBad(j, "/camera/type", "unknown value \"fisheye\"");
   j = Base();

@@ -1,13 +1,16 @@
-// Stability where methods fail: every camera-side integrator over a grid of
+// Stability where methods fail: every integrator over a grid of
 // albedo, g, optical thickness and boundary IOR, at grazing light and view,
 // at a tiny resolution. No NaN/Inf contribution (the film counts what it
 // would discard), no negative or non-finite pixel, no crash or hang (path
-// lengths are capped: this checks stability, not accuracy).
+// lengths are capped: this checks stability, not accuracy). vrl_ms builds
+// small tables (2^10 photons) for each albedo, g and extent.
 #include <cmath>
+#include <map>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "tests/common/temp_dir.h"
 #include "tests/physics/render_helpers.h"
 
 namespace haze::test {
@@ -39,35 +42,55 @@ std::string SlabScene(double albedo, double g, double thickness, double ior) {
 }
 
 TEST(Stability, NoNonFiniteOrNegativeRadianceAnywhereOnTheGrid) {
+  TempDir tables;  // vrl_ms: one small table per albedo, g and extent
   int renders = 0;
   for (double albedo : {0.01, 0.5, 0.999})
     for (double g : {-0.9, 0.0, 0.95})
       for (double thickness : {0.1, 10.0, 100.0})
         for (double ior : {1.0, 1.5, 2.4})
-          for (const char* integrator : {"volpath", "lighttrace", "bdpt"}) {
-            const std::string what = std::string(integrator) + " albedo " + std::to_string(albedo) + " g " +
+          for (const std::string integrator : {"volpath", "lighttrace", "bdpt", "vrl", "vrl_ms"}) {
+            const std::string what = integrator + " albedo " + std::to_string(albedo) + " g " +
                                      std::to_string(g) + " thickness " + std::to_string(thickness) + " ior " +
                                      std::to_string(ior);
-            const Rendered r =
-                Render(SlabScene(albedo, g, thickness, ior), integrator, 16, {{"max_depth", "64"}}, 90);
+            const std::string scene = SlabScene(albedo, g, thickness, ior);
+            std::map<std::string, std::string> params{{"max_depth", "64"}};
+            if (integrator == "vrl" || integrator == "vrl_ms") params["vrl_paths"] = "16";
+            Film film;
+            if (integrator == "vrl_ms") {
+              params["table_photons"] = "1024";
+              film = RenderMs(scene, integrator, 16, params, 90, 3, tables.str()).film;
+            } else {
+              film = Render(scene, integrator, 16, params, 90).film;
+            }
             ++renders;
             // Not vacuous: light reaches the camera in every configuration
             // (light tracing cannot connect through glass: behind a
             // dielectric slab it sees only the lit floor beyond, which a few
             // passes may miss).
-            if (ior == 1.0 || std::string(integrator) != "lighttrace") {
-              EXPECT_GT(ImageMean(r.film, kColorLayer, 1).mean, 0.0) << what;
+            if (ior == 1.0 || integrator != "lighttrace") {
+              EXPECT_GT(ImageMean(film, kColorLayer, 1).mean, 0.0) << what;
             }
-            EXPECT_EQ(r.film.discarded(), 0) << what;
-            const FilmLayout& layout = r.film.layout();
+            EXPECT_EQ(film.discarded(), 0) << what;
+            const FilmLayout& layout = film.layout();
             for (int l = 0; l < layout.num_layers(); ++l)
               for (int p = 0; p < layout.num_pixels(); ++p) {
-                const RGB v = r.film.Mean(l, p);
-                ASSERT_TRUE(v.IsFinite() && v.r >= 0 && v.g >= 0 && v.b >= 0)
-                    << what << " layer " << layout.LayerName(l) << " pixel " << p;
+                const RGB v = film.Mean(l, p);
+                // The table part is a signed estimator of a non-negative
+                // field (image-source differences, the finite segment's
+                // far end taken by roulette): where it is ~0 its mean, and
+                // the colour's that holds it, may dip below zero by their
+                // noise, never further.
+                RGB floor(0.0);
+                if (layout.MsLayer() >= 0 && (l == layout.MsLayer() || l == kColorLayer)) {
+                  const RGB var = film.VarianceOfMean(l, p);
+                  for (int c = 0; c < 3; ++c) floor[c] = -4.0 * std::sqrt(var[c]) - 1e-12;
+                }
+                ASSERT_TRUE(v.IsFinite() && v.r >= floor.r && v.g >= floor.g && v.b >= floor.b)
+                    << what << " layer " << layout.LayerName(l) << " pixel " << p << ": " << v.r << " " << v.g
+                    << " " << v.b;
               }
           }
-  EXPECT_EQ(renders, 243);
+  EXPECT_EQ(renders, 405);
 }
 
 }  // namespace

@@ -194,6 +194,28 @@ TEST(AccelTest, BoxRaysLeavingSurface) {
   }
 }
 
+TEST(AccelTest, TriangleHitsFromFarAwayLieOnTheFace) {
+  // Embree's float t from a ray origin 1e3 or 1e4 away is off by ~1e-4..1e-3,
+  // more than the offset of the ray continuing from the hit: it would meet
+  // the same face again (a camera far away then lost half the light behind
+  // index-matched boundaries). Hits are on the face's plane in double.
+  const Vec3 lo(-10, -12, -10), hi(10, 0, 10);
+  const Accel accel({MakeBox(lo, hi)});
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const double distance : {1e3, 1e4}) {
+    for (int i = 0; i < 500; ++i) {
+      const Vec3 target(5 * u(rng), 0, 5 * u(rng));
+      const Vec3 d = Normalize(Vec3(0.3 * u(rng), -1, 0.3 * u(rng)));
+      SurfaceHit hit;
+      ASSERT_TRUE(accel.Intersect({target - d * distance, d}, &hit));
+      EXPECT_NEAR(hit.p.y, 0, 1e-9 * distance);
+      // The ray continuing into the box meets the bottom, not the top again.
+      ASSERT_TRUE(accel.Intersect({hit.p + d * SurfaceEpsilon(hit.p), d}, &hit));
+      EXPECT_EQ(hit.n, Vec3(0, -1, 0)) << "distance " << distance;
+    }
+  }
+}
 TEST(AccelTest, TmaxIsRespected) {
   const Accel accel({test::MakeSphereShape({0, 0, 10}, 1), MakeBox({-1, -1, -11}, {1, 1, -9})});
   SurfaceHit hit;

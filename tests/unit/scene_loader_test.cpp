@@ -244,6 +244,25 @@ TEST(SceneLoader, OrthographicCamera) {
   EXPECT_LT(r.o.z, 0);
 }
 
+TEST(SceneLoader, FluxMeterCountsCrossingsTowardItsFace) {
+  json j = SceneWith(
+      json::parse(R"([{"type": "sphere", "material": "white", "center": [0, -3, 0], "radius": 1}])"));
+  j["camera"] = json::parse(R"({"type": "flux_meter", "eye": [0, 1, 0], "target": [0, -3, 0], "up": [0, 0, 1],
+                                "extent": 4, "resolution": [4, 2]})");
+  const auto scene = ParseScene(j, "test.json", ".");
+  const Camera& m = scene->camera;
+  EXPECT_EQ(m.type, Camera::Type::kFluxMeter);
+  EXPECT_DOUBLE_EQ(m.MeterImportance(), 8.0 / (4.0 * 2.0));  // pixels per unit area
+  // Upward through the meter (toward its face, which looks down): counted,
+  // in the pixel it crosses; the right half of the image is -x (up is +z).
+  EXPECT_EQ(m.MeterCrossing({-1.5, 0, 0.5}, {0, 1, 0}, kInf), 0 * 4 + 3);
+  EXPECT_EQ(m.MeterCrossing({0.5, 0, -0.5}, {0, 1, 0}, kInf), 1 * 4 + 1);
+  EXPECT_EQ(m.MeterCrossing({0.5, 0, -0.5}, {0, 1, 0}, 0.99), -1);   // ends before the meter
+  EXPECT_EQ(m.MeterCrossing({0.5, 2, -0.5}, {0, -1, 0}, kInf), -1);  // travelling away from the face
+  EXPECT_EQ(m.MeterCrossing({2.5, 0, 0}, {0, 1, 0}, kInf), -1);      // beside the rectangle
+  EXPECT_EQ(m.MeterCrossing({0, 0, 0}, {1, 0, 0}, kInf), -1);        // parallel
+}
+
 TEST(SceneLoader, BoxWithTransformIsClosedAndOutward) {
   const json shapes = json::parse(R"([{"type": "box", "material": "clear", "medium": "fog",
     "min": [-1, -1, -1], "max": [1, 1, 1],
