@@ -16,7 +16,9 @@
 // a case: slabs as wide and half-spaces as deep as their diffusion length
 // requires (~1e-5 of the value leaves through the sides or the bottom).
 // Each case passes within 3 combined standard errors (the render's, from
-// its variance over passes, and the table's last digit). Images are 1 x 1
+// its variance over passes, and the table's last digit), Sidak-corrected for
+// the number of cases: the file as a whole has the false-alarm rate of one
+// 3-sigma test (each case gets 4.16 sigma of its 86). Images are 1 x 1
 // pixel: light tracers and vrl splat one path into many pixels, whose errors
 // would be correlated. HAZE_TEST_SCALE=10 (ctest label "long") multiplies
 // every budget.
@@ -64,14 +66,34 @@ double LastDigitError(const std::string& value) {
   return 0.5 * std::pow(10.0, -decimals);
 }
 
+// Cases in this file: flux level 26 (11 slab R/T, 3 unscattered parts, 12
+// half-space R and R1), radiance level 12 per camera method (3 van de Hulst,
+// 3 half-space R(1, 1), 6 single scattering) x 5.
+constexpr int kCases = 86;
+
+// Per-case bound for a family-wise false-alarm rate of one two-sided
+// 3-sigma test over kCases independent cases (Sidak): erfc(k / sqrt 2) =
+// 1 - (1 - erfc(3 / sqrt 2))^(1 / kCases), solved by bisection.
+double CaseSigmas() {
+  const double family = std::erfc(3.0 / std::sqrt(2.0));
+  const double per_case = 1.0 - std::pow(1.0 - family, 1.0 / kCases);
+  double lo = 3, hi = 10;
+  for (int i = 0; i < 64; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erfc(mid / std::sqrt(2.0)) > per_case ? lo : hi) = mid;
+  }
+  return lo;
+}
+
 void ExpectCase(const Estimate& e, double expected, double ref_error, const std::string& what,
                 double max_rel_se = 0.02) {
+  static const double k = CaseSigmas();
   const double combined = std::sqrt(e.se * e.se + ref_error * ref_error);
   std::printf("  %-64s %.5f +- %.5f, published %.5f (%+.2f sigma)\n", what.c_str(), e.mean, e.se, expected,
               (e.mean - expected) / combined);
   EXPECT_LT(e.se, max_rel_se * std::abs(expected) + 1e-6) << what << ": too noisy to be a test";
-  EXPECT_NEAR(e.mean, expected, 3.0 * combined) << what << ": measured " << e.mean << " +- " << e.se
-                                                << ", published " << expected << " +- " << ref_error;
+  EXPECT_NEAR(e.mean, expected, k * combined) << what << ": measured " << e.mean << " +- " << e.se
+                                              << ", published " << expected << " +- " << ref_error;
 }
 
 struct Slab {
@@ -263,8 +285,8 @@ struct CameraMethod {
   double high_albedo_work = 0.5;  // budget factor on the albedo-0.99 half-space
   // Relative standard error a case must reach to count as a test. vrl's is
   // 4 %: its estimates are heavy-tailed in these unbounded media, where most
-  // VRLs lie far from the one camera ray; a 3-sigma test still catches a
-  // 12 % error, and the long label (10x) reaches 1.3 %.
+  // VRLs lie far from the one camera ray; the test still catches a 17 %
+  // error, and the long label (10x) reaches 1.3 %.
   double max_rel_se = 0.02;
 };
 
