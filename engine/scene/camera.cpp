@@ -39,17 +39,20 @@ Ray Camera::GenerateRay(double x, double y) const {
   return ray;
 }
 
-int Camera::MeterCrossing(const Vec3& o, const Vec3& d, double t_end) const {
-  const double toward_face = Dot(d, frame.n);
-  if (!(toward_face < 0)) return -1;
-  const double t = Dot(eye - o, frame.n) / toward_face;
-  if (!(t > 0 && t < t_end)) return -1;
-  const Vec3 local = frame.ToLocal(o + d * t - eye);
-  const double sx = local.x / half_w, sy = local.y / half_h;
+int Camera::PixelAt(double sx, double sy) const {
   if (sx < -1 || sx >= 1 || sy <= -1 || sy > 1) return -1;
   const int px = std::min(width - 1, int((sx + 1.0) * 0.5 * width));
   const int py = std::min(height - 1, int((1.0 - sy) * 0.5 * height));
   return py * width + px;
+}
+
+Camera::MeterCrossing Camera::CrossMeter(const Vec3& o, const Vec3& d, double t_end) const {
+  const double toward_face = Dot(d, frame.n);
+  if (!(toward_face < 0)) return {};
+  const double t = Dot(eye - o, frame.n) / toward_face;
+  if (!(t > 0 && t < t_end)) return {};
+  const Vec3 local = frame.ToLocal(o + d * t - eye);
+  return {PixelAt(local.x / half_w, local.y / half_h), t};
 }
 
 bool Camera::Connect(const Vec3& x, Connection* out) const {
@@ -73,11 +76,8 @@ bool Camera::Connect(const Vec3& x, Connection* out) const {
     out->distance = local.z;
     out->importance = pixels / area;
   }
-  if (sx < -1 || sx >= 1 || sy <= -1 || sy > 1) return false;
-  const int px = std::min(width - 1, int((sx + 1.0) * 0.5 * width));
-  const int py = std::min(height - 1, int((1.0 - sy) * 0.5 * height));
-  out->pixel = py * width + px;
-  return true;
+  out->pixel = PixelAt(sx, sy);
+  return out->pixel >= 0;
 }
 
 }  // namespace haze

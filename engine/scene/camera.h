@@ -44,11 +44,19 @@ struct Camera {
 
   /// Flux meter: where the ray o + t d, 0 < t < t_end, crosses the meter
   /// rectangle travelling toward its face (Dot(d, frame.n) < 0; the face
-  /// looks along frame.n, toward `target`). The pixel it crosses, or -1.
-  /// A particle of power P crossing adds P * MeterImportance() to it.
-  int MeterCrossing(const Vec3& o, const Vec3& d, double t_end) const;
+  /// looks along frame.n, toward `target`): the pixel it crosses (-1: none)
+  /// and t there. A particle of power P crossing adds P * MeterImportance().
+  struct MeterCrossing {
+    int pixel = -1;
+    double t = 0;
+  };
+  MeterCrossing CrossMeter(const Vec3& o, const Vec3& d, double t_end) const;
   /// Pixels per unit area of the meter rectangle: power -> irradiance.
   double MeterImportance() const { return double(width) * double(height) / (4.0 * half_w * half_h); }
+
+ private:
+  /// The pixel at image-plane position (sx, sy) in [-1, 1) x (-1, 1], or -1.
+  int PixelAt(double sx, double sy) const;
 };
 
 }  // namespace haze

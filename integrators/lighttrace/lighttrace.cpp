@@ -95,7 +95,7 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
   int order = 0, depth = 0;
   auto splat = [&](const Vec3& origin, const Camera::Connection& c, const RGB& value,
                    const MediumStack& stack) {
-    if (meter_ || !OrderInRange(order) || value.IsBlack()) return;
+    if (!OrderInRange(order) || value.IsBlack()) return;  // callers leave flux meters out
     const RGB tr = ShadowTransmittance(scene_, origin, c.wi, c.distance, stack);
     if (tr.IsBlack()) return;
     const RGB v = value * tr * c.importance;
@@ -122,15 +122,14 @@ void LightTraceIntegrator::TracePath(int64_t pass, uint64_t path, std::vector<Sp
   // Flux meter: the particle's power where its path crosses the meter (its
   // weight there, beta Tr / P(reaching it), in a medium).
   auto meter_crossing = [&](double t_end, const Medium* medium) {
-    const int pixel = camera.MeterCrossing(ray.o, ray.d, t_end);
-    if (pixel < 0 || !OrderInRange(order)) return;
+    const Camera::MeterCrossing crossing = camera.CrossMeter(ray.o, ray.d, t_end);
+    if (crossing.pixel < 0 || !OrderInRange(order)) return;
     RGB power = beta;
     if (medium) {
-      const double t = Dot(camera.eye - ray.o, camera.frame.n) / Dot(ray.d, camera.frame.n);
-      const RGB tr = medium->Transmittance(t);
+      const RGB tr = medium->Transmittance(crossing.t);
       power *= tr / FreeFlightDensity(*medium, tr, false);
     }
-    splats.push_back({pixel, order, power * camera.MeterImportance()});
+    splats.push_back({crossing.pixel, order, power * camera.MeterImportance()});
   };
 
   while (true) {

@@ -10,6 +10,8 @@
 //   rr_depth   (int, 3)     events before Russian roulette starts
 //   clamp      (real, 0)    cap on the largest channel of each VRL
 //                           contribution to a pixel (0: off; biased when on)
+//   mnee       (bool, true) manifold next-event estimation of delta lights
+//                           behind one refractive interface (common/mnee.h)
 //
 // Light pass: vrl_paths light paths per pass (Rng keyed by seed, pass and
 // path index) through index-matched and dielectric boundaries (importance
@@ -35,14 +37,18 @@
 //    sampled (the paper's appendix is not implemented).
 //  - the light itself (order 1): next-event estimation at one point u drawn
 //    from a one-sample MIS mixture of equiangular sampling about a point on
-//    a chosen light and truncated exponential sampling;
+//    a chosen light and truncated exponential sampling. Where a dielectric
+//    blocks the way to a point, spot or directional light, manifold NEE
+//    (Hanika et al. 2015, one refractive vertex: integrators/common/mnee.h)
+//    finds the refracted path instead;
 //  - a surface: from the same u, an HG-sampled ray that may not scatter in
 //    media before its next surface, then volpath from that surface (all
 //    orders >= 1). Emitters hit by that ray are weighted against the NEE
 //    by the power heuristic. This branch is also how single scattering
-//    through a refractive boundary is rendered (light behind glass reaches u
-//    only by refraction, never by NEE): unbiased, but noisier than manifold
-//    NEE would be.
+//    from area lights through a refractive boundary is rendered (light
+//    behind glass reaches u only by refraction, never by NEE): unbiased, but
+//    noisier than manifold NEE, which serves the delta lights that no
+//    sampled direction can hit.
 // At the first diffuse surface the camera path continues exactly as volpath
 // (NEE, BSDF sampling, free flights, all orders), without VRL gathering: the
 // light that media send onto surfaces is path traced.
@@ -74,6 +80,7 @@
 #include <tbb/parallel_for.h>
 
 #include "integrators/common/media_sampling.h"
+#include "integrators/common/mnee.h"
 #include "integrators/common/path_params.h"
 #include "integrators/vrl/vrl_sampling.h"
 #include "mstables/table_set.h"
@@ -91,6 +98,18 @@ inline RGB VrlLengthWeight(const Medium& m, double v) {
   const RGB tr = m.Transmittance(v);
   const double p = tr.Average();
   return p > 0 ? tr / p : RGB(0);
+}
+
+// A pinhole camera may sit inside shapes; parallel projections start outside.
+MediumStack CameraStack(const Scene& scene) {
+  return scene.camera.type == Camera::Type::kPerspective ? MediumStackAt(scene, scene.camera.eye)
+                                                         : MediumStack(scene.camera_medium);
+}
+
+bool HasDielectric(const Scene& scene) {
+  for (const Material& m : scene.materials)
+    if (m.type == MaterialType::kDielectric) return true;
+  return false;
 }
 
 // Two uniforms for (VRL id, use tag, sample) from a camera segment's key.
@@ -111,6 +130,8 @@ std::vector<ParamSpec> VrlIntegrator::Params() {
       {"vrl_paths", T::kInt, "256", 1, 1e7, {}, "light paths per pass (their medium segments are VRLs)"});
   params.push_back(
       {"clamp", T::kReal, "0", 0, 1e30, {}, "cap per VRL contribution, largest channel (0: off; biased)"});
+  params.push_back(
+      {"mnee", T::kBool, "true", 0, 1, {}, "manifold NEE of delta lights behind a refractive interface"});
   return params;
 }
 
@@ -133,6 +154,8 @@ VrlIntegrator::VrlIntegrator(const Scene& scene, const RenderSettings& settings,
       rr_depth_(params.Int("rr_depth")),
       vrl_paths_(params.Int("vrl_paths")),
       clamp_(params.Real("clamp")),
+      mnee_(params.Bool("mnee") && HasDielectric(scene)),
+      camera_stack_(CameraStack(scene)),
       scene_center_((scene.bounds.lo + scene.bounds.hi) * 0.5),
       scene_radius_(scene.BoundingRadius()) {
   for (const Light& light : scene.lights) {
@@ -268,7 +291,7 @@ void VrlIntegrator::RenderTile(const Tile& tile, int64_t pass, const PassState* 
       const double jx = rng.Uniform(), jy = rng.Uniform();
       Walk w;
       w.ray = scene_.camera.GenerateRay(x + jx, y + jy);
-      w.stack = MediumStack(scene_.camera_medium);
+      w.stack = camera_stack_;
       w.last_vertex = w.ray.o;
       TraceWalk(w, pixel, rng, vrls, image);
     }
@@ -300,7 +323,13 @@ RGB VrlIntegrator::EstimateDirect(const Vec3& p, const Vec3& n, const Vec3& wo, 
   const Ray shadow =
       ls.delta ? Ray{origin, ls.wi, ls.distance} : ShadowRayBetween(p, material ? n : Vec3(), ls.p, ls.n);
   const RGB tr = ShadowTransmittance(scene_, shadow.o, shadow.d, shadow.tmax, stack);
-  if (tr.IsBlack()) return RGB(0);
+  if (tr.IsBlack()) {
+    // Behind a refractive interface a delta light arrives only refracted.
+    if (!ls.delta || material || !mnee_) return RGB(0);
+    ManifoldLightSample ms;
+    if (!SampleManifoldLight(scene_, light, p, stack, &ms)) return RGB(0);
+    return ms.weight * (HenyeyGreenstein(Dot(-ms.wi, wo), g) * double(scene_.lights.size()));
+  }
   const double light_pdf = ls.pdf / double(scene_.lights.size());
   const double mis = ls.delta ? 1.0 : PowerHeuristic(light_pdf, scatter_pdf);
   return f * tr * ls.radiance * (mis / light_pdf);

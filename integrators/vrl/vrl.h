@@ -100,6 +100,8 @@ class VrlIntegrator : public Integrator {
   int rr_depth_;
   int vrl_paths_;
   double clamp_;
+  bool mnee_;  // a dielectric exists and the mnee parameter is on
+  MediumStack camera_stack_;
   bool tables_ = false;                     // vrl_ms
   bool ms_on_ = false;                      // the order range covers the table part (orders >= m)
   int ms_order_ = 0;                        // m

@@ -248,7 +248,10 @@ std::string Slab(double albedo, double g, const std::string& material) {
 // photons; the slab is gray, so channel 0 stands for all): the image mean
 // over 8 seeds of 100 passes, its error from their spread (the pixels of a
 // pass share its light paths, so the film's per-pixel errors would not do).
-std::map<std::string, Estimate> MsLayers(const std::string& scene, const std::string& cache_dir) {
+// path_traced: add vrl_ms's own orders >= 3 (order.3plus: light that reached
+// the camera-side event from a surface, which the surface branch traces).
+std::map<std::string, Estimate> MsLayers(const std::string& scene, const std::string& cache_dir,
+                                         bool path_traced = false) {
   std::map<std::string, Estimate> out;
   constexpr int kSeeds = 8;
   for (const std::string mode : {"none", "image", "halfspace"}) {
@@ -258,7 +261,8 @@ std::map<std::string, Estimate> MsLayers(const std::string& scene, const std::st
           scene, "vrl_ms", 100, {{"ms_boundary", mode}, {"vrl_paths", "1024"}, {"table_photons", "262144"}},
           31 + uint64_t(s), 3, cache_dir, TableGrid());
       EXPECT_EQ(r.film.discarded(), 0);
-      const double v = ImageMean(r.film, r.film.layout().MsLayer(), 0).mean;
+      const double v = ImageMean(r.film, r.film.layout().MsLayer(), 0).mean +
+                       (path_traced ? ImageMean(r.film, r.film.layout().OrderLayer(3), 0).mean : 0.0);
       sum += v;
       sum2 += v * v;
     }
@@ -308,14 +312,14 @@ TEST(MsBoundary, MsLayerMatchesOrdersAboveTwoOnAnIndexMatchedWideSlabAlbedo099) 
 }
 
 // Behind IOR 1.5 (albedo 0.9, g 0) against vrl's orders >= 3 (volpath
-// cannot see a directional light through glass). Both miss one part of the
-// truth alike: light whose last interaction before the camera-side event is
-// an internal reflection (vrl's surface branch path-traces it, and a delta
-// light is never reached from inside the glass); an independent half-space
-// tracer puts it at 12.5 % of orders >= 3 here, and agrees with vrl on the
-// rest to 2 %. So this checks the table part's own field: halfspace was
-// measured at -1.7 % of vrl, none at +0.3 %, image at -4.0 % (the tracer's
-// truth: +0.5 %, +1.8 %, -2.5 %; configs/experiments/ms-boundary-glass.json).
+// cannot see a directional light through glass). vrl_ms's orders >= 3 are
+// its ms layer plus its order.3plus: light whose last interaction before
+// the camera-side event is an internal reflection is path-traced by the
+// surface branch, whose volume events reach the light by manifold NEE.
+// That part is 12.5 % of orders >= 3 here (an independent half-space
+// tracer, which agrees with vrl on the rest to 2 %); before MNEE both
+// integrators missed it. halfspace measures -2.1 % of vrl, none -0.4 %,
+// image -4.1 % (configs/experiments/ms-boundary-glass.json).
 TEST(MsBoundary, HalfspaceMsLayerMatchesVrlBehindGlass) {
   TempDir dir;
   const std::string scene = Slab(0.9, 0.0, "glass");
@@ -333,7 +337,7 @@ TEST(MsBoundary, HalfspaceMsLayerMatchesVrlBehindGlass) {
   Estimate ref;
   ref.mean = sum / kSeeds;
   ref.se = std::sqrt(std::max(0.0, (sum2 / kSeeds - ref.mean * ref.mean) / (kSeeds - 1)));
-  const auto ms = MsLayers(scene, dir.str());
+  const auto ms = MsLayers(scene, dir.str(), true);
   for (const auto& [mode, e] : ms)
     std::cout << "glass, albedo 0.9, g 0, " << mode << ": ms " << e.mean << " +- " << e.se << ", vrl "
               << ref.mean << " +- " << ref.se << ", ratio " << e.mean / ref.mean << "\n";

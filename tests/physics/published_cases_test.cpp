@@ -10,7 +10,9 @@
 //   R(mu, mu0) and T(mu, mu0) (radiance_vdh.tsv), Chandrasekhar's half-space
 //   R(1, 1) = albedo H(1)^2 / 8 from the published H(1) (semi_infinite.tsv),
 //   and the exact single-scattering radiance of a half-space for any albedo,
-//   g and angles, L1 = albedo p(cos theta) E mu0 / (mu + mu0).
+//   g and angles, L1 = albedo p(cos theta) E mu0 / (mu + mu0); under a
+//   smooth refractive interface too, for vrl, whose manifold next-event
+//   estimation is the only way from inside to a directional light.
 //
 // Media are built from the case's parameters, so any row of the same kind is
 // a case: slabs as wide and half-spaces as deep as their diffusion length
@@ -18,7 +20,7 @@
 // Each case passes within 3 combined standard errors (the render's, from
 // its variance over passes, and the table's last digit), Sidak-corrected for
 // the number of cases: the file as a whole has the false-alarm rate of one
-// 3-sigma test (each case gets 4.16 sigma of its 86). Images are 1 x 1
+// 3-sigma test (each case gets 4.17 sigma of its 90). Images are 1 x 1
 // pixel: light tracers and vrl splat one path into many pixels, whose errors
 // would be correlated. HAZE_TEST_SCALE=10 (ctest label "long") multiplies
 // every budget.
@@ -68,8 +70,9 @@ double LastDigitError(const std::string& value) {
 
 // Cases in this file: flux level 26 (11 slab R/T, 3 unscattered parts, 12
 // half-space R and R1), radiance level 12 per camera method (3 van de Hulst,
-// 3 half-space R(1, 1), 6 single scattering) x 5.
-constexpr int kCases = 86;
+// 3 half-space R(1, 1), 6 single scattering) x 5, and 4 cases of single
+// scattering under a refractive interface (vrl).
+constexpr int kCases = 90;
 
 // Per-case bound for a family-wise false-alarm rate of one two-sided
 // 3-sigma test over kCases independent cases (Sidak): erfc(k / sqrt 2) =
@@ -354,6 +357,33 @@ TEST_P(RadianceCases, HalfSpaceSingleScatteringAnyPhase) {
       Expect(e, expected, 0,
              "half-space order 1, g = " + std::to_string(g) + ", mu0 = " + std::to_string(mu0) +
                  ", mu = " + std::to_string(mu));
+    }
+  }
+}
+
+TEST(PublishedCases, VrlHalfSpaceSingleScatteringUnderARefractiveInterface) {
+  // The same half-space under a smooth interface of index n: the beam
+  // refracts in (Fresnel T0, cosine mu0', perpendicular irradiance
+  // E T0 mu0 / mu0'), scatters once and refracts out (T1, mu', radiance
+  // / n^2), so pi L1 / (mu0 E) = pi albedo p(cos theta') T0 T1 / (n^2 (mu0' + mu')),
+  // theta' between the refracted directions. No sampled direction hits the
+  // directional light from inside: only manifold NEE renders this.
+  uint64_t seed = 700;
+  for (const double n : {1.33, 1.6}) {
+    for (const auto& [mu0, mu] : {std::pair{1.0, 0.5}, std::pair{0.6, 0.8}}) {
+      const double albedo = 0.7, g = 0.4;
+      const double sin0 = std::sqrt(1 - mu0 * mu0), sinv = std::sqrt(1 - mu * mu);
+      const double mu0_in = std::sqrt(1 - sin0 * sin0 / (n * n)),
+                   mu_in = std::sqrt(1 - sinv * sinv / (n * n));
+      const Vec3 light(sin0 / n, -mu0_in, 0), view(-sinv / n, mu_in, 0);  // directions of travel inside
+      const double t0 = 1 - FresnelDielectric(mu0, n), t1 = 1 - FresnelDielectric(mu, n);
+      const double expected =
+          kPi * albedo * HenyeyGreenstein(Dot(light, view), g) * t0 * t1 / (n * n * (mu0_in + mu_in));
+      const Rendered r = Render(SlabScene({albedo, kInf, g, n}, {Geometry::Sensor::kCameraAbove, mu0, mu}),
+                                "vrl", Scaled(16000), {{"vrl_paths", "16"}}, ++seed);
+      ExpectCase(ImageMean(r.film, 2, 0), expected, 0,
+                 "vrl half-space order 1, n = " + std::to_string(n) + ", mu0 = " + std::to_string(mu0) +
+                     ", mu = " + std::to_string(mu));
     }
   }
 }

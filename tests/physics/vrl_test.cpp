@@ -1,10 +1,13 @@
 // vrl against volpath per order layer and pixel block (index-matched and
-// glass-bounded translucent spheres), no NaN/Inf in grazing, near-parallel
-// and intersecting configurations, determinism across thread counts.
+// glass-bounded translucent spheres), against bdpt under a point light behind
+// glass, its manifold NEE against light tracing from inside the glass, no
+// NaN/Inf in grazing, near-parallel and intersecting configurations,
+// determinism across thread counts.
 //
 // All pixels of a vrl pass share the pass's VRLs, so their errors are
 // correlated and the film's per-pixel variances do not give the error of a
 // block mean; it is estimated from the spread over independent seeds.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -73,12 +76,16 @@ BlockMeans VrlBlocks(const std::string& scene, int blocks, int seeds, int passes
   return out;
 }
 
-// volpath's pixels are independent: the film's variances give the block errors.
-void ExpectAgreesWithVolPath(const BlockMeans& vrl, const Rendered& vp, const std::string& what,
-                             double max_rel_se) {
+// The reference's pixels are independent (volpath; bdpt where no light
+// subpath reaches the camera): the film's variances give the block errors.
+// Layers in `skip` are left out.
+void ExpectAgreesWithReference(const BlockMeans& vrl, const Rendered& vp, const std::string& what,
+                               double max_rel_se, const std::vector<int>& skip = {},
+                               const std::string& reference = "volpath") {
   const FilmLayout& layout = vp.film.layout();
   const int blocks = vrl.blocks, bw = layout.width() / blocks, bh = layout.height() / blocks;
   for (int l = 0; l < layout.num_layers(); ++l) {
+    if (std::find(skip.begin(), skip.end(), l) != skip.end()) continue;
     for (int b = 0; b < blocks * blocks; ++b) {
       const int x0 = (b % blocks) * bw, y0 = (b / blocks) * bh;
       for (int c = 0; c < 3; ++c) {
@@ -94,10 +101,10 @@ void ExpectAgreesWithVolPath(const BlockMeans& vrl, const Rendered& vp, const st
         // (4 + 1 + 1 blocks) x 5 layers x 3 channels = 90 comparisons: z = 4 keeps
         // the family-wise false alarms near 1% (t with 31 dof for vrl's part).
         if (b == 0 && c == 1)
-          std::cout << where << ": vrl " << a.mean << " +- " << a.se << ", volpath " << r.mean << " +- "
-                    << r.se << "\n";
-        EXPECT_NEAR(a.mean, r.mean, 4.0 * se + 1e-9)
-            << where << ": vrl " << a.mean << " +- " << a.se << ", volpath " << r.mean << " +- " << r.se;
+          std::cout << where << ": vrl " << a.mean << " +- " << a.se << ", " << reference << " " << r.mean
+                    << " +- " << r.se << "\n";
+        EXPECT_NEAR(a.mean, r.mean, 4.0 * se + 1e-9) << where << ": vrl " << a.mean << " +- " << a.se << ", "
+                                                     << reference << " " << r.mean << " +- " << r.se;
       }
     }
   }
@@ -107,7 +114,7 @@ TEST(Vrl, AgreesWithVolPathPerOrderIndexMatched) {
   const std::string scene = SmallSphere("translucent_sphere.json");
   const BlockMeans vrl = VrlBlocks(scene, 2, kSeeds, 24, {{"vrl_paths", "128"}}, 900);
   const Rendered vp = Render(scene, "volpath", 8192, {}, 901);
-  ExpectAgreesWithVolPath(vrl, vp, "index-matched", 0.03);
+  ExpectAgreesWithReference(vrl, vp, "index-matched", 0.03);
 }
 
 TEST(Vrl, AgreesWithVolPathPerOrderBehindGlass) {
@@ -116,7 +123,7 @@ TEST(Vrl, AgreesWithVolPathPerOrderBehindGlass) {
   const std::string scene = SmallSphere("translucent_sphere_glass.json");
   const BlockMeans vrl = VrlBlocks(scene, 1, kSeeds, 48, {{"vrl_paths", "128"}}, 910);
   const Rendered vp = Render(scene, "volpath", 16384, {}, 911);
-  ExpectAgreesWithVolPath(vrl, vp, "glass", 0.05);
+  ExpectAgreesWithReference(vrl, vp, "glass", 0.05);
 }
 
 TEST(Vrl, AgreesWithVolPathUnderPointSpotAndDirectionalLights) {
@@ -126,7 +133,57 @@ TEST(Vrl, AgreesWithVolPathUnderPointSpotAndDirectionalLights) {
   const std::string scene = DeltaLights(Fog::kNone);
   const BlockMeans vrl = VrlBlocks(scene, 1, kSeeds, 32, {{"vrl_paths", "64"}}, 950);
   const Rendered vp = Render(scene, "volpath", 8192, {}, 951);
-  ExpectAgreesWithVolPath(vrl, vp, "delta lights", 0.05);
+  ExpectAgreesWithReference(vrl, vp, "delta lights", 0.05);
+}
+
+TEST(Vrl, AgreesWithBdptPerOrderUnderAPointLightBehindGlass) {
+  // The point light reaches the medium only by refraction: VRLs start at
+  // the refraction, order 1 comes from manifold NEE. bdpt cannot sample
+  // single scattering seen through the glass (light - glass - medium -
+  // glass - camera has no connectable edge), vrl cannot sample caustics on
+  // the floor (light - glass - glass - floor, order 0), so those layers and
+  // the color sum are left out; the next test checks vrl's order 1 from
+  // inside the glass.
+  const std::string scene = SmallSphere("translucent_sphere_glass_point.json");
+  const BlockMeans vrl = VrlBlocks(scene, 1, kSeeds, 32, {{"vrl_paths", "128"}}, 960);
+  const Rendered bdpt = Render(scene, "bdpt", 8192, {{"max_depth", "1000"}}, 961);
+  const FilmLayout& layout = bdpt.film.layout();
+  EXPECT_GT(vrl.e[size_t(layout.OrderLayer(1))][0][1].mean, 0);
+  ExpectAgreesWithReference(vrl, bdpt, "point light behind glass", 0.05,
+                            {kColorLayer, layout.OrderLayer(0), layout.OrderLayer(1)}, "bdpt");
+}
+
+TEST(Vrl, ManifoldNeeAgreesWithLightTracingFromInsideTheGlass) {
+  // A pinhole inside a glass sphere of fog, a point light outside: light
+  // paths reach the camera after one refraction and one event (lighttrace's
+  // connections), vrl's order 1 is manifold NEE through the curved
+  // interface. The pinhole sits in a vacuum bubble: events next to it would
+  // give the light tracer's 1 / d^2 connections an infinite variance. Light reflected inside the glass before
+  // its one event (which MNEE's single vertex leaves out) is below 1e-3 of order 1 at this optical depth. One
+  // pixel, as the light tracer splats.
+  const std::string scene = R"({
+    "description": "camera inside a fog-filled glass sphere, point light outside",
+    "camera": {"type": "perspective", "eye": [0, 0.8, 0], "target": [0.3, 1.6, 0.2], "fov": 50,
+               "resolution": [1, 1]},
+    "media": [{"name": "fog", "sigma_a": [1.0, 1.5, 2.0], "sigma_s": 3, "g": 0.3},
+              {"name": "vacuum", "sigma_a": 0, "sigma_s": 0}],
+    "materials": [{"name": "glass", "type": "dielectric", "ior": 1.5}, {"name": "none", "type": "null"}],
+    "shapes": [{"type": "sphere", "center": [0, 0.8, 0], "radius": 0.79, "material": "glass", "medium": "fog"},
+               {"type": "sphere", "center": [0, 0.8, 0], "radius": 0.2, "material": "none",
+                "medium": "vacuum"}],
+    "lights": [{"type": "point", "position": [0.6, 3, 0.4], "intensity": 5}]
+  })";
+  const int order1 = FilmLayout(1, 1, 3).OrderLayer(1);
+  const Rendered vrl = Render(scene, "vrl", 8000, {{"vrl_paths", "1"}, {"max_order", "1"}}, 970);
+  const Rendered lt = Render(scene, "lighttrace", 4000, {{"paths", "4096"}, {"max_order", "1"}}, 971);
+  for (int c = 0; c < 3; ++c) {
+    const Estimate a = ImageMean(vrl.film, order1, c), r = ImageMean(lt.film, order1, c);
+    const std::string where = "order.1 channel " + std::to_string(c);
+    std::cout << where << ": vrl " << a.mean << " +- " << a.se << ", lighttrace " << r.mean << " +- " << r.se
+              << "\n";
+    EXPECT_LT(std::hypot(a.se, r.se), 0.02 * r.mean) << where << ": too noisy to be a test";
+    EXPECT_NEAR(a.mean, r.mean, 4.0 * std::hypot(a.se, r.se)) << where;
+  }
 }
 
 TEST(Vrl, OrderRangeSelectsLayers) {

@@ -255,12 +255,13 @@ TEST(SceneLoader, FluxMeterCountsCrossingsTowardItsFace) {
   EXPECT_DOUBLE_EQ(m.MeterImportance(), 8.0 / (4.0 * 2.0));  // pixels per unit area
   // Upward through the meter (toward its face, which looks down): counted,
   // in the pixel it crosses; the right half of the image is -x (up is +z).
-  EXPECT_EQ(m.MeterCrossing({-1.5, 0, 0.5}, {0, 1, 0}, kInf), 0 * 4 + 3);
-  EXPECT_EQ(m.MeterCrossing({0.5, 0, -0.5}, {0, 1, 0}, kInf), 1 * 4 + 1);
-  EXPECT_EQ(m.MeterCrossing({0.5, 0, -0.5}, {0, 1, 0}, 0.99), -1);   // ends before the meter
-  EXPECT_EQ(m.MeterCrossing({0.5, 2, -0.5}, {0, -1, 0}, kInf), -1);  // travelling away from the face
-  EXPECT_EQ(m.MeterCrossing({2.5, 0, 0}, {0, 1, 0}, kInf), -1);      // beside the rectangle
-  EXPECT_EQ(m.MeterCrossing({0, 0, 0}, {1, 0, 0}, kInf), -1);        // parallel
+  EXPECT_EQ(m.CrossMeter({-1.5, 0, 0.5}, {0, 1, 0}, kInf).pixel, 0 * 4 + 3);
+  EXPECT_EQ(m.CrossMeter({0.5, 0, -0.5}, {0, 1, 0}, kInf).pixel, 1 * 4 + 1);
+  EXPECT_DOUBLE_EQ(m.CrossMeter({0.5, -1, -0.5}, {0, 0.5, 0}, kInf).t, 4.0);  // where it crosses
+  EXPECT_EQ(m.CrossMeter({0.5, 0, -0.5}, {0, 1, 0}, 0.99).pixel, -1);         // ends before the meter
+  EXPECT_EQ(m.CrossMeter({0.5, 2, -0.5}, {0, -1, 0}, kInf).pixel, -1);        // travelling away from the face
+  EXPECT_EQ(m.CrossMeter({2.5, 0, 0}, {0, 1, 0}, kInf).pixel, -1);            // beside the rectangle
+  EXPECT_EQ(m.CrossMeter({0, 0, 0}, {1, 0, 0}, kInf).pixel, -1);              // parallel
 }
 
 TEST(SceneLoader, BoxWithTransformIsClosedAndOutward) {
