@@ -33,8 +33,11 @@
 //    closest approach of the two lines, then u by equiangular sampling about
 //    the VRL point), HG phase at both points, Tr along the camera ray, the
 //    VRL and the connection (ShadowTransmittance: index-matched boundaries
-//    pass, other surfaces block). The phase functions are not importance
-//    sampled (the paper's appendix is not implemented).
+//    pass, other surfaces block). In anisotropic media u is drawn instead
+//    from the product of both phase functions: along the camera line it
+//    depends on the equiangular angle alone, so a 16-bin table of it in
+//    that angle (mixed with 10 % uniform) replaces the uniform angle
+//    (WeightedEquiangularSampler); v keeps the isotropic sinh warp.
 //  - the light itself (order 1): next-event estimation at one point u drawn
 //    from a one-sample MIS mixture of equiangular sampling about a point on
 //    a chosen light and truncated exponential sampling. Where a dielectric
@@ -79,6 +82,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "engine/core/frame.h"
 #include "integrators/common/media_sampling.h"
 #include "integrators/common/mnee.h"
 #include "integrators/common/path_params.h"
@@ -344,8 +348,24 @@ RGB VrlIntegrator::VrlContribution(const Vrl& vrl, const Vec3& o, const Vec3& d,
   const Vec3 xl = vrl.o + vrl.d * v;
   const EquiangularSampler es(o, d, 0, tmax, xl);
   if (!es.valid()) return RGB(0);
-  const double t = es.Sample(u2);
-  const double pdf_t = es.Pdf(t);
+  double t, pdf_t;
+  if (ml.g == 0 && mc.g == 0) {
+    t = es.Sample(u2);
+    pdf_t = es.Pdf(t);
+  } else {
+    // Along the camera line the light travels from xl toward n cos + d sin
+    // (theta the equiangular angle, n the unit vector from xl to its foot),
+    // so both phase functions depend on theta alone: sample their product.
+    Vec3 n = o + d * es.foot() - xl;
+    const double n_length = Length(n);
+    n = n_length > 0 ? n / n_length : Frame(d).s;
+    const double along_n = Dot(vrl.d, n), along_d = Dot(vrl.d, d);
+    const WeightedEquiangularSampler ws(es, [&](double sin_t, double cos_t) {
+      return HenyeyGreenstein(along_n * cos_t + along_d * sin_t, ml.g) * HenyeyGreenstein(-sin_t, mc.g);
+    });
+    t = ws.Sample(u2);
+    pdf_t = ws.Pdf(t);
+  }
   if (!(pdf_v > 0 && pdf_t > 0) || !std::isfinite(t)) return RGB(0);
   const Vec3 xc = o + d * t;
   const Vec3 e = xl - xc;

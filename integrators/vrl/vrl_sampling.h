@@ -52,9 +52,71 @@ class EquiangularSampler {
   }
   double foot() const { return tc_; }  // parameter of c's foot on the line
   double distance() const { return h_; }
+  double theta0() const { return theta0_; }
+  double theta1() const { return theta1_; }
+  double t0() const { return t0_; }
+  double t1() const { return t1_; }
 
  private:
   double tc_ = 0, h_ = 1, theta0_ = 0, theta1_ = 0, t0_ = 0, t1_ = 0;
+};
+
+/// Equiangular sampling whose angle theta (t = t_c + h tan theta) is drawn
+/// in proportion to a weight of theta instead of uniformly: for VRLs in
+/// anisotropic media, the product of the two phase functions, which along
+/// the camera line depends on theta alone. The weight is tabulated at
+/// kBins bin midpoints (a piecewise-constant density in theta; the weight is
+/// called with sin theta and cos theta, in bin order) and mixed
+/// with kUniform of the uniform density, so f / pdf stays within
+/// 1 / kUniform of plain equiangular sampling's wherever the table is coarse.
+class WeightedEquiangularSampler {
+ public:
+  static constexpr int kBins = 16;
+  static constexpr double kUniform = 0.1;
+
+  template <typename Weight>
+  WeightedEquiangularSampler(const EquiangularSampler& base, Weight&& weight)
+      : tc_(base.foot()), h_(base.distance()), theta0_(base.theta0()), t0_(base.t0()), t1_(base.t1()) {
+    width_ = (base.theta1() - base.theta0()) / kBins;
+    double total = 0;
+    double w[kBins];
+    // sin and cos of the bin midpoints by rotation: two sincos in all.
+    double sin_t = std::sin(theta0_ + 0.5 * width_), cos_t = std::cos(theta0_ + 0.5 * width_);
+    const double sin_w = std::sin(width_), cos_w = std::cos(width_);
+    for (int i = 0; i < kBins; ++i) {
+      w[i] = std::max(0.0, weight(sin_t, cos_t));
+      total += w[i];
+      const double next_sin = sin_t * cos_w + cos_t * sin_w;
+      cos_t = cos_t * cos_w - sin_t * sin_w;
+      sin_t = next_sin;
+    }
+    double cdf = 0;
+    for (int i = 0; i < kBins; ++i) {
+      const double p = (total > 0 && std::isfinite(total) ? (1 - kUniform) * w[i] / total : 0) +
+                       (total > 0 && std::isfinite(total) ? kUniform : 1.0) / kBins;
+      prob_[i] = p;
+      cdf_[i] = cdf;
+      cdf += p;
+    }
+  }
+  double Sample(double u) const {
+    int i = kBins - 1;
+    while (i > 0 && u < cdf_[i]) --i;
+    const double x = Clamp((u - cdf_[i]) / prob_[i], 0.0, 1.0);
+    const double theta = theta0_ + (i + x) * width_;
+    return Clamp(tc_ + h_ * std::tan(theta), t0_, t1_);
+  }
+  /// Density in t: the bin's density in theta times d theta / d t.
+  double Pdf(double t) const {
+    if (!(t >= t0_ && t <= t1_)) return 0;
+    const double dt = t - tc_;
+    const int i = std::min(kBins - 1, std::max(0, int((std::atan2(dt, h_) - theta0_) / width_)));
+    return prob_[i] / width_ * h_ / (h_ * h_ + dt * dt);
+  }
+
+ private:
+  double tc_, h_, theta0_, t0_, t1_, width_ = 0;
+  double prob_[kBins], cdf_[kBins];
 };
 
 /// A point on the VRL p + v w (unit w, v in [0, length]) for a camera line

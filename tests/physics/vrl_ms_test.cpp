@@ -2,7 +2,9 @@
 // (a) its order layers below m are bitwise vrl's (same seeds: the exact part
 //     samples the same light paths with the same per-VRL uniforms);
 // (b) its "ms" layer against volpath's orders >= m in an infinite medium
-//     (camera and a small lamp inside), for m = 3, 4, 5;
+//     (camera and a small lamp inside), for m = 3, 4, 5, and its orders >= 3
+//     on a thick (20 mfp) and a thin (5 mfp) albedo-0.99 sphere: within a
+//     stated tolerance, and a bias that grows when thin;
 // (c) the table part's 1D estimator is unbiased with respect to the table,
 //     follows the sigma_t scaling law and is linear in the source power.
 // Tables are small (grid 16 x 32 x 8 x 6, 2^16 photons, render_helpers.h)
@@ -146,6 +148,66 @@ TEST(VrlMs, MsLayerMatchesVolPathOrdersAboveMInAnInfiniteMedium) {
     EXPECT_LT(ms.mean, previous) << "m " << m;
     previous = ms.mean;
   }
+}
+
+// The index-matched translucent sphere (radius 0.79) at 16 x 16, gray
+// albedo 0.99, g = 0, radius `radius_mfp` mean free paths.
+std::string DenseSphere(double radius_mfp) {
+  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/translucent_sphere.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j["camera"]["resolution"] = {16, 16};
+  j["media"][0] = {{"name", "milky"}, {"sigma_t", radius_mfp / 0.79}, {"albedo", 0.99}, {"g", 0.0}};
+  return j.dump();
+}
+
+// Orders >= 3 over the sphere's central 4 x 4 pixels, green: vrl_ms's ms
+// layer plus its order.3plus (light that reached the camera-side event from
+// a surface, path-traced), over `seeds` renders (their spread gives the
+// error: a pass's pixels share its light paths), and volpath's order.3plus.
+struct OrdersAboveTwo {
+  Estimate vrl_ms, volpath;
+  double RelativeBias() const { return vrl_ms.mean / volpath.mean - 1; }
+  double RelativeError() const { return std::hypot(vrl_ms.se, volpath.se) / volpath.mean; }
+};
+
+OrdersAboveTwo OrdersAboveTwoOnTheSphere(double radius_mfp, const std::string& cache_dir) {
+  const std::string scene = DenseSphere(radius_mfp);
+  OrdersAboveTwo out;
+  const Rendered vp = Render(scene, "volpath", 6000, {}, 810);
+  const int l3 = vp.film.layout().OrderLayer(3);
+  out.volpath = RegionMean(vp.film, l3, 1, 6, 6, 10, 10);
+  constexpr int kSeeds = 8;
+  double sum = 0, sum2 = 0;
+  for (int s = 0; s < kSeeds; ++s) {
+    const MsRendered r = RenderMs(scene, "vrl_ms", 48, {{"ms_order", "3"}, {"table_photons", "262144"}},
+                                  820 + uint64_t(s), 3, cache_dir, TableGrid());
+    const double v = RegionMean(r.film, r.film.layout().MsLayer(), 1, 6, 6, 10, 10).mean +
+                     RegionMean(r.film, l3, 1, 6, 6, 10, 10).mean;
+    sum += v;
+    sum2 += v * v;
+  }
+  out.vrl_ms.mean = sum / kSeeds;
+  out.vrl_ms.se = std::sqrt(std::max(0.0, (sum2 / kSeeds - Sqr(out.vrl_ms.mean)) / (kSeeds - 1)) / kSeeds);
+  std::cout << "sphere of radius " << radius_mfp << " mfp, orders >= 3: vrl_ms " << out.vrl_ms.mean << " +- "
+            << out.vrl_ms.se << ", volpath " << out.volpath.mean << " +- " << out.volpath.se << ", bias "
+            << 100 * out.RelativeBias() << " +- " << 100 * out.RelativeError() << " %\n";
+  return out;
+}
+
+TEST(VrlMs, OrdersAboveTwoMatchVolPathOnAThickSphereAndTheBiasGrowsWhenThin) {
+  // m = 3, default table grid, halfspace boundary. 20 mfp (40 across,
+  // albedo 0.99): the tables' regime, within kThickTolerance. 5 mfp, less
+  // than the diffusion length (5.8 mfp): light leaves on every side, no
+  // plane describes the boundary, and the bias must show (docs/ms-boundary.md
+  // measured +26 % over the whole sphere).
+  constexpr double kThickTolerance = 0.05;
+  TempDir dir;
+  const OrdersAboveTwo thick = OrdersAboveTwoOnTheSphere(20, dir.str());
+  const OrdersAboveTwo thin = OrdersAboveTwoOnTheSphere(5, dir.str());
+  EXPECT_LT(thick.RelativeError(), 0.015) << "too noisy to be a test";
+  EXPECT_LT(std::abs(thick.RelativeBias()), kThickTolerance + 4 * thick.RelativeError());
+  EXPECT_GT(thin.RelativeBias() - thick.RelativeBias(),
+            4 * std::hypot(thin.RelativeError(), thick.RelativeError()));
 }
 
 TEST(VrlMs, MsLayerIsLinearInTheLightsPower) {

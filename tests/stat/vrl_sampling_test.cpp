@@ -1,7 +1,7 @@
 // Chi-square tests of the VRL line samplers (integrators/vrl/vrl_sampling.h):
-// the sinh-warped VRL point, equiangular sampling and truncated exponential
-// distances, in generic, near-parallel and intersecting configurations, with
-// pdf normalisation by quadrature; and the joint estimator of the double
+// the sinh-warped VRL point, equiangular sampling (plain, and weighted by
+// the product of two phase functions) and truncated exponential distances, in generic, near-parallel and
+// intersecting configurations, with pdf normalisation by quadrature; and the joint estimator of the double
 // line integral of 1/d^2 against quadrature, with bounded weights.
 #include <gtest/gtest.h>
 
@@ -10,13 +10,14 @@
 #include <string>
 #include <vector>
 
+#include "engine/core/sampling.h"
 #include "integrators/vrl/vrl_sampling.h"
 #include "tests/stat/chi2.h"
 
 namespace haze::stat {
 namespace {
 
-constexpr int kNumTests = 11;
+constexpr int kNumTests = 13;
 
 Chi2Options Options(const std::string& name, uint64_t seed) {
   Chi2Options opt;
@@ -130,6 +131,72 @@ TEST(VrlSamplingChi2, EquiangularOnLine) {
 TEST(VrlSamplingChi2, EquiangularLongRange) {
   // A segment much longer than the distance (stands in for an infinite one).
   TestEquiangular({0.5, 0, 0}, 0, 1e4, "long", 24);
+}
+
+// Equiangular sampling weighted by HG(a cos + b sin, g_l) HG(-sin, g_c), as
+// vrl's gather in anisotropic media uses it.
+void TestWeightedEquiangular(const Vec3& c, double t1, double g_l, double g_c, const std::string& name,
+                             uint64_t seed) {
+  const Vec3 o{0.1, -0.2, 0.3}, d = Normalize(Vec3(0.3, 0.4, -1));
+  const EquiangularSampler base(o, d, 0, t1, c);
+  ASSERT_TRUE(base.valid());
+  const Vec3 n = Normalize(o + d * base.foot() - c), vrl_dir = Normalize(Vec3(0.2, -1, 0.5));
+  const double a = Dot(vrl_dir, n), b = Dot(vrl_dir, d);
+  const WeightedEquiangularSampler s(base, [&](double sin_t, double cos_t) {
+    return HenyeyGreenstein(a * cos_t + b * sin_t, g_l) * HenyeyGreenstein(-sin_t, g_c);
+  });
+  auto opt = Options("Weighted equiangular " + name, seed);
+  opt.quadrature_eps = 1e-10;
+  ExpectPass(IntervalChi2Test([&](Rng& rng) { return std::optional(s.Sample(rng.Uniform())); },
+                              [&](double t) { return s.Pdf(t); },
+                              PeakEdgesAround(0, t1, base.foot(), 1e-4, 20), opt));
+}
+
+TEST(VrlSamplingChi2, WeightedEquiangularForward) {
+  TestWeightedEquiangular({1, 0.5, -0.5}, 3, 0.8, 0.7, "forward", 25);
+}
+TEST(VrlSamplingChi2, WeightedEquiangularLongBackward) {
+  TestWeightedEquiangular({-1, 0.5, 2}, 1e4, -0.6, 0.9, "long, backward", 26);
+}
+
+TEST(VrlSampling, WeightedEquiangularSamplesThePhaseProduct) {
+  // The estimate of int HG HG / (h^2 + (t - t_c)^2) dt over [0, 3] has far
+  // less variance with the weighted angle than with the uniform one.
+  const Vec3 o{0, 0, 0}, d{1, 0, 0}, c{1, 0.4, 0}, vrl_dir = Normalize(Vec3(1, -0.3, 0));
+  const EquiangularSampler base(o, d, 0, 3, c);
+  const Vec3 n = Normalize(o + d * base.foot() - c);
+  const double a = Dot(vrl_dir, n), b = Dot(vrl_dir, d), g = 0.9;
+  auto f = [&](double t) {
+    const Vec3 w = Normalize(o + d * t - c);  // direction of travel from c
+    return HenyeyGreenstein(Dot(vrl_dir, w), g) * HenyeyGreenstein(Dot(w, -d), g) /
+           LengthSquared(o + d * t - c);
+  };
+  const WeightedEquiangularSampler weighted(base, [&](double sin_t, double cos_t) {
+    return HenyeyGreenstein(a * cos_t + b * sin_t, g) * HenyeyGreenstein(-sin_t, g);
+  });
+  double exact = 0;
+  const auto edges = PeakEdgesAround(0, 3, base.foot(), 1e-6, 30);
+  for (size_t i = 0; i + 1 < edges.size(); ++i) exact += AdaptiveSimpson(f, edges[i], edges[i + 1], 1e-12);
+  double var[2];
+  for (int k = 0; k < 2; ++k) {
+    double sum = 0, sum2 = 0;
+    const int n_samples = 100'000;
+    for (int i = 0; i < n_samples; ++i) {
+      Rng rng(61, uint64_t(k), uint64_t(i));
+      const double u = rng.Uniform();
+      const double t = k == 0 ? base.Sample(u) : weighted.Sample(u);
+      const double x = f(t) / (k == 0 ? base.Pdf(t) : weighted.Pdf(t));
+      sum += x;
+      sum2 += x * x;
+    }
+    const double mean = sum / n_samples;
+    var[k] = sum2 / n_samples - mean * mean;
+    const double se = std::sqrt(var[k] / n_samples);
+    std::cout << (k == 0 ? "uniform angle: " : "weighted angle: ") << mean << " +- " << se << " vs " << exact
+              << "\n";
+    EXPECT_NEAR(mean, exact, 4 * se) << k;
+  }
+  EXPECT_LT(var[1], 0.25 * var[0]);
 }
 
 TEST(VrlSamplingChi2, EquiangularInfiniteNormalised) {
