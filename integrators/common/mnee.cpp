@@ -97,19 +97,23 @@ struct Constraint {
   bool directional;
   Vec3 light_position;
 
-  bool Evaluate(const Vec3& w, const Frame& axis, Refraction* rf, double r[2]) const {
-    if (!TraceRefraction(scene, p, w, stack, rf)) return false;
-    const double c = Dot(rf->wl, axis.n);
+  /// The residual of a traced path rf.
+  bool Residual(const Refraction& rf, const Frame& axis, double r[2]) const {
+    const double c = Dot(rf.wl, axis.n);
     if (c <= 1e-3) return false;  // away from the light, or grazing its plane
-    Vec3 q = rf->wl;
+    Vec3 q = rf.wl;
     if (!directional) {
-      const double s = Dot(light_position - rf->x, axis.n) / c;
+      const double s = Dot(light_position - rf.x, axis.n) / c;
       if (s <= 0) return false;
-      q = rf->x + rf->wl * s - light_position;
+      q = rf.x + rf.wl * s - light_position;
     }
     r[0] = Dot(q, axis.s);
     r[1] = Dot(q, axis.t);
     return std::isfinite(r[0]) && std::isfinite(r[1]);
+  }
+  /// Traces the path along w into rf, then its residual.
+  bool Evaluate(const Vec3& w, const Frame& axis, Refraction* rf, double r[2]) const {
+    return TraceRefraction(scene, p, w, stack, rf) && Residual(*rf, axis, r);
   }
 };
 }  // namespace
@@ -123,15 +127,15 @@ bool SampleManifoldLight(const Scene& scene, const Light& light, const Vec3& p, 
   Vec3 w = directional ? -light.direction : light.position - p;
   if (!(LengthSquared(w) > 0)) return false;
   w = Seed(scene, light, p, stack, Normalize(w));
-  Refraction rf;
+  Refraction rf;  // the path at w, traced once per iteration
+  if (!TraceRefraction(scene, p, w, stack, &rf)) return false;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
-    if (!TraceRefraction(scene, p, w, stack, &rf)) return false;
     const Vec3 toward = directional ? -light.direction : light.position - rf.x;
     const double scale = directional ? 1.0 : Length(toward);
     if (!(scale > 0)) return false;
     const Frame axis(toward / scale);
     double r0[2];
-    if (!constraint.Evaluate(w, axis, &rf, r0)) return false;
+    if (!constraint.Residual(rf, axis, r0)) return false;
 
     // d r / d w, w moved by (a, b) in its own tangent frame (solid angle da db).
     const Frame frame(w);
@@ -182,6 +186,7 @@ bool SampleManifoldLight(const Scene& scene, const Light& light, const Vec3& p, 
       double r[2];
       if (constraint.Evaluate(next, axis, &trial, r) && std::hypot(r[0], r[1]) < residual) {
         w = next;
+        rf = trial;
         improved = true;
       }
     }

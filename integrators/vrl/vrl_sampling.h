@@ -90,10 +90,10 @@ class WeightedEquiangularSampler {
       cos_t = cos_t * cos_w - sin_t * sin_w;
       sin_t = next_sin;
     }
+    const bool weighted = total > 0 && std::isfinite(total);  // else plain equiangular
     double cdf = 0;
     for (int i = 0; i < kBins; ++i) {
-      const double p = (total > 0 && std::isfinite(total) ? (1 - kUniform) * w[i] / total : 0) +
-                       (total > 0 && std::isfinite(total) ? kUniform : 1.0) / kBins;
+      const double p = weighted ? (1 - kUniform) * w[i] / total + kUniform / kBins : 1.0 / kBins;
       prob_[i] = p;
       cdf_[i] = cdf;
       cdf += p;
