@@ -469,13 +469,15 @@ void ExperimentState::WriteResults(bool final_write) {
   results_["jobs"] = entries_;
   // The tables stage of each job that has one (built, or loaded from the
   // cache a previous job filled), timed apart from its render.
+  // One row per table per job (a job's stage may also hold half-space gains).
   results_["tables"] = json::array();
-  for (const json& e : entries_)
-    if (e.contains("tables"))
-      results_["tables"].push_back({{"job", e["id"]},
-                                    {"seconds", e.value("table_seconds", 0.0)},
-                                    {"built", e["tables"].value("built", 0)},
-                                    {"from_cache", e["tables"].value("from_cache", 0)}});
+  for (const json& e : entries_) {
+    if (!e.contains("tables") || !e["tables"].contains("list")) continue;
+    for (json row : e["tables"]["list"]) {
+      row["job"] = e["id"];
+      results_["tables"].push_back(row);
+    }
+  }
   results_["groups"] = GroupEntries();
   WriteTextAtomically(dir_ / "results.json", results_.dump(2) + "\n");
   // The report (heavier: it embeds images) at most every few seconds while

@@ -248,7 +248,7 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
     std::optional<Film> film;
     double wall = 0, cpu = 0, checkpoint = 0, tables = 0, budget_cpu = 0;
     int64_t built = 0, loaded = 0;
-    json shard_records = json::array();
+    json shard_records = json::array(), table_list = json::array(), gain_list = json::array();
     for (const Piece& p : parts) {
       Accumulate(film, ReadFilm(p.Final()));
       wall += p.meta.value("wall_seconds", 0.0);
@@ -259,6 +259,9 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
       if (p.meta.contains("tables")) {
         built += p.meta["tables"].value("built", 0);
         loaded += p.meta["tables"].value("from_cache", 0);
+        // Every part ran its own tables stage: its rows, in part order.
+        for (const json& row : p.meta["tables"].value("list", json::array())) table_list.push_back(row);
+        for (const json& row : p.meta["tables"].value("gains", json::array())) gain_list.push_back(row);
       }
       shard_records.push_back(
           {{"shard", p.plan.shard},
@@ -284,7 +287,8 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
     sidecar["cpu_seconds"] = cpu;
     sidecar["checkpoint_seconds"] = checkpoint;
     sidecar["table_seconds"] = tables;
-    if (parts[0].meta.contains("tables")) sidecar["tables"] = {{"built", built}, {"from_cache", loaded}};
+    if (parts[0].meta.contains("tables"))
+      sidecar["tables"] = {{"built", built}, {"from_cache", loaded}, {"list", table_list}, {"gains", gain_list}};
     sidecar["discarded_samples"] = film->discarded();
     sidecar["interrupted"] = false;
     sidecar["complete"] = true;

@@ -16,6 +16,7 @@
 #include "engine/util/progress.h"
 #include "engine/util/version.h"
 #include "integrators/registry.h"
+#include "mstables/table_file.h"
 #include "mstables/table_set.h"
 
 namespace haze {
@@ -36,6 +37,39 @@ std::string UtcNow() {
   char buf[32];
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
   return buf;
+}
+
+// What the tables stage made: counts, then each distinct table and gain.
+nlohmann::json TablesJson(const TableSet& tables) {
+  nlohmann::json list = nlohmann::json::array(), gains = nlohmann::json::array();
+  for (const TableRecord& t : tables.table_records()) {
+    const TableDefinition& d = t.definition;
+    list.push_back({{"source", SourceName(d.source)},
+                    {"albedo", d.albedo},
+                    {"g", d.g},
+                    {"min_order", d.min_order},
+                    {"extent", d.grid.extent},
+                    {"photons", d.photons},
+                    {"from_cache", !t.built},
+                    {"seconds", t.seconds},
+                    {"bytes", t.file_bytes},
+                    {"codec_error", t.codec_error},
+                    {"statistical_error", t.statistical_error},
+                    {"file", t.path}});
+  }
+  for (const GainRecord& r : tables.gain_records())
+    gains.push_back({{"albedo", r.definition.albedo},
+                     {"g", r.definition.g},
+                     {"min_order", r.definition.min_order},
+                     {"ior", r.definition.eta},
+                     {"extent", r.definition.extent},
+                     {"photons", r.definition.photons},
+                     {"seconds", r.seconds},
+                     {"relative_error", r.relative_error}});
+  return {{"built", tables.tables_built()},
+          {"from_cache", tables.tables_loaded()},
+          {"list", list},
+          {"gains", gains}};
 }
 
 nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const IntegratorParams& params,
@@ -67,7 +101,7 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["cpu_seconds"] = stats.cpu_seconds;
   j["checkpoint_seconds"] = stats.checkpoint_seconds;
   j["table_seconds"] = tables ? tables->seconds() : 0.0;
-  if (tables) j["tables"] = {{"built", tables->tables_built()}, {"from_cache", tables->tables_loaded()}};
+  if (tables) j["tables"] = TablesJson(*tables);
   for (auto it = req.sidecar_extra.begin(); it != req.sidecar_extra.end(); ++it) j[it.key()] = it.value();
   j["threads"] = threads;
   j["discarded_samples"] = film.discarded();  // NaN/Inf contributions left out of the image

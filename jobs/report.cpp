@@ -396,10 +396,14 @@ std::string Appendix(const Results& r) {
   const json& tables = Arr(r.root, "tables");
   if (!tables.empty()) {  // Only table methods build them.
     html += "<h2>Tables</h2><table class=\"list\">" +
-            Row({"medium", "channel", "build time [s]", "size [bytes]", "from cache"}, "th");
+            Row({"job", "source", "albedo", "g", "m", "extent [mfp]", "photons", "time [s]", "size [bytes]",
+                 "codec error", "statistical error", "from cache"},
+                "th");
     for (const json& t : tables) {
-      html += Row({Str(t, "medium"), Str(t, "channel"), FormatNumber(Num(t, "seconds")), Str(t, "bytes"),
-                   YesNo(t, "from_cache")});
+      html += Row({Str(t, "job"), Str(t, "source"), FormatNumber(Num(t, "albedo")), FormatNumber(Num(t, "g")),
+                   Str(t, "min_order"), FormatNumber(Num(t, "extent")), Str(t, "photons"),
+                   FormatNumber(Num(t, "seconds")), Str(t, "bytes"), FormatNumber(Num(t, "codec_error")),
+                   FormatNumber(Num(t, "statistical_error")), YesNo(t, "from_cache")});
     }
     html += "</table>";
   }

@@ -14,6 +14,7 @@
 #include <tbb/global_control.h>
 #include <CLI/CLI.hpp>
 
+#include "engine/core/rng.h"
 #include "engine/film/image_io.h"
 #include "engine/util/progress.h"
 #include "mstables/table_builder.h"
@@ -75,6 +76,56 @@ void PrintCodecAndFile(const TableFileInfo& info, const std::string& path) {
               info.compressed_bytes, double(info.uncompressed_bytes) / double(info.compressed_bytes));
 }
 
+// Size against error: the freshly built table encoded at each tolerance.
+// "table" is the codec's RMS error over all entries relative to their RMS
+// value (Parseval, against the uncompressed table); "lookups" the same
+// measure of quadrilinear lookups at random points, uniform in the grid's
+// coordinates (so weighted as the grid spends its resolution: toward the
+// source and the axis), which is what an integrator reads.
+void PrintSizeVsError(const MsTable& table, const TableBuildStats& stats, const std::vector<double>& tolerances) {
+  const TableDefinition& d = table.definition();
+  const TableGrid& g = d.grid;
+  constexpr int kProbes = 1 << 16;
+  struct Probe {
+    double rho, z, cos_theta, phi, factor;
+  };
+  std::vector<Probe> probes(kProbes);
+  Rng rng(0x5eed, 0, 0);
+  for (Probe& p : probes) {
+    const double u = rng.Uniform(), v = 2 * rng.Uniform() - 1;
+    p.rho = g.extent * u * u;
+    p.z = g.extent * v * std::abs(v);
+    p.cos_theta = 2 * rng.Uniform() - 1;
+    p.phi = kPi * rng.Uniform();
+    p.factor = SingularFactor(d.source, d.min_order, p.rho, p.z);
+  }
+  std::vector<double> exact(kProbes);
+  for (size_t i = 0; i < probes.size(); ++i) {
+    const Probe& p = probes[i];
+    exact[i] = p.factor * table.Evaluate(p.rho, p.z, p.cos_theta, p.phi);
+  }
+  std::printf(
+      "  size vs error (statistical error %.3g%%; errors are RMS over all entries / random lookups, "
+      "relative to the RMS value, against the uncompressed table)\n"
+      "    tolerance  coefficients/cell      bytes  table error  lookup error\n",
+      100 * stats.relative_error);
+  for (const double tolerance : tolerances) {
+    const EncodedTable encoded = EncodeTable(table, tolerance);
+    const MsTable decoded = DecodeTable(d, encoded.bytes);
+    double err2 = 0, value2 = 0;
+    for (size_t i = 0; i < probes.size(); ++i) {
+      const Probe& p = probes[i];
+      const double e = p.factor * decoded.Evaluate(p.rho, p.z, p.cos_theta, p.phi) - exact[i];
+      err2 += e * e;
+      value2 += exact[i] * exact[i];
+    }
+    std::printf("    %8.3g%%  %17.2f  %9" PRId64 "  %10.3g%%  %11.3g%%\n", 100 * tolerance,
+                double(encoded.coefficients) / double(g.num_cells()), CompressedPayloadBytes(encoded),
+                100 * encoded.rms_relative_error, value2 > 0 ? 100 * std::sqrt(err2 / value2) : 0.0);
+    std::fflush(stdout);
+  }
+}
+
 // ---- build ---------------------------------------------------------------------------------------
 
 std::vector<TableDefinition> BuildDefinitions(const TablesArgs& a) {
@@ -87,6 +138,9 @@ std::vector<TableDefinition> BuildDefinitions(const TablesArgs& a) {
   if (!(a.tolerance > 0 && a.tolerance < 1))
     throw std::invalid_argument("--tolerance: expected a value in (0, 1), got " +
                                 std::to_string(a.tolerance));
+  for (const double t : a.sweep)
+    if (!(t > 0 && t < 1))
+      throw std::invalid_argument("--sweep: expected tolerances in (0, 1), got " + std::to_string(t));
   if (a.threads < 0)
     throw std::invalid_argument("--threads: expected >= 0, got " + std::to_string(a.threads));
   std::vector<TableDefinition> defs;
@@ -117,6 +171,8 @@ int RunBuild(const TablesArgs& a, bool quiet) {
   if (a.threads > 0) parallelism.emplace(tbb::global_control::max_allowed_parallelism, size_t(a.threads));
   std::optional<TableCache> cache;
   if (a.output.empty()) cache.emplace(DefaultTableCacheDir());
+  if (cache && !a.sweep.empty())
+    throw std::invalid_argument("--sweep needs -o: it reports on a freshly built table, not a cached one");
 
   for (const TableDefinition& def : defs) {
     PrintDefinition(def);
@@ -146,6 +202,7 @@ int RunBuild(const TablesArgs& a, bool quiet) {
       WriteTableFile(path, table, stats, encoded, a.tolerance);
       std::printf("  timing     encoded in %.2f s, compressed and written in %.2f s\n", encode_seconds,
                   Seconds(start) - encode_seconds);
+      if (!a.sweep.empty()) PrintSizeVsError(table, stats, a.sweep);
     }
     const TableFileInfo info = ReadTableFileInfo(path);
     if (cache) PrintBuild(def, info.stats);
@@ -291,6 +348,12 @@ void AddTablesCommand(CLI::App& app, TablesArgs& a) {
                       "table file (.hzt); with --source both, FILE gets .point/.segment before its extension "
                       "(t.hzt: t.point.hzt and t.segment.hzt). Without -o the tables go to the cache: "
                       "$HAZE_CACHE_DIR, else $XDG_CACHE_HOME/haze/tables, else ~/.cache/haze/tables");
+
+  a.build
+      ->add_option("--sweep", a.sweep,
+                   "also report size against error: encode the built table at each of these tolerances "
+                   "(e.g. 0.002 0.005 0.01 0.02 0.05; needs -o)")
+      ->expected(1, 64);
 
   a.info = a.group->add_subcommand("info", "describe a table file and verify its payload");
   a.info->add_option("file", a.file, "table file (.hzt)")->required();

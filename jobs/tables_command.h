@@ -28,6 +28,7 @@ struct TablesArgs {
   int threads = 0;
   std::vector<int> grid;  // n_rho n_z n_cos n_phi; empty: the default grid
   std::string output;     // empty: the table cache
+  std::vector<double> sweep;  // codec tolerances to report size against error for
 
   // info, slice
   std::string file;

@@ -223,6 +223,15 @@ TableFileInfo ReadHeader(std::ifstream& in, const std::string& path) {
   return info;
 }
 
+std::vector<char> Compress(const std::vector<uint8_t>& raw, const std::string& path) {
+  std::vector<char> packed(ZSTD_compressBound(raw.size()));
+  const size_t packed_size = ZSTD_compress(packed.data(), packed.size(), raw.data(), raw.size(), kZstdLevel);
+  if (ZSTD_isError(packed_size))
+    Fail(path, std::string("zstd compression failed: ") + ZSTD_getErrorName(packed_size));
+  packed.resize(packed_size);
+  return packed;
+}
+
 std::ifstream Open(const std::string& path, TableFileInfo* info) {
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
@@ -235,6 +244,10 @@ std::ifstream Open(const std::string& path, TableFileInfo* info) {
 }
 
 }  // namespace
+
+int64_t CompressedPayloadBytes(const EncodedTable& encoded) {
+  return int64_t(Compress(encoded.bytes, "table payload").size());
+}
 
 const char* SourceName(SourceType source) { return source == SourceType::kPoint ? "point" : "segment"; }
 
@@ -258,11 +271,7 @@ void WriteTableFile(const std::string& path, const MsTable& table, const TableBu
   if (encoded.bytes.empty()) throw std::invalid_argument(path + ": empty encoded table");
 
   const std::vector<uint8_t>& raw = encoded.bytes;
-  std::vector<char> packed(ZSTD_compressBound(raw.size()));
-  const size_t packed_size = ZSTD_compress(packed.data(), packed.size(), raw.data(), raw.size(), kZstdLevel);
-  if (ZSTD_isError(packed_size))
-    Fail(path, std::string("zstd compression failed: ") + ZSTD_getErrorName(packed_size));
-  packed.resize(packed_size);
+  const std::vector<char> packed = Compress(raw, path);
 
   json header = {{"format_version", kTableFormatVersion},
                  {"haze_version", kVersion},

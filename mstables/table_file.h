@@ -57,6 +57,10 @@ TableFileInfo ReadTableFileInfo(const std::string& path);
 /// Throws std::runtime_error naming the file and what is wrong.
 MsTable ReadTableFile(const std::string& path, TableFileInfo* info = nullptr);
 
+/// The size of `encoded`'s payload once zstd-compressed as WriteTableFile
+/// compresses it (the file's size less its header).
+int64_t CompressedPayloadBytes(const EncodedTable& encoded);
+
 /// The cache key of a table: XXH64 over a canonical JSON dump of the
 /// definition, the codec tolerance and the format version, as 16 hex digits.
 std::string DefinitionKey(const TableDefinition& def, double tolerance);

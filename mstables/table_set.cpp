@@ -9,6 +9,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "mstables/table_file.h"
+
 namespace haze {
 
 double MediumChord(const Scene& scene, int medium) {
@@ -85,8 +87,20 @@ TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& 
           def.grid = options.grid;
           def.grid.extent = extent;
           bool built = false;
+          const auto table_start = std::chrono::steady_clock::now();
           slot = std::make_shared<const MsTable>(cache.GetOrBuild(def, options.tolerance, &built, progress));
           (built ? built_ : loaded_)++;
+          TableRecord record;
+          record.definition = def;
+          record.built = built;
+          record.seconds =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - table_start).count();
+          record.path = cache.PathFor(def, options.tolerance);
+          const TableFileInfo info = ReadTableFileInfo(record.path);  // the header only
+          record.file_bytes = info.file_bytes;
+          record.codec_error = info.rms_relative_error;
+          record.statistical_error = info.stats.relative_error;
+          table_records_.push_back(record);
           spdlog::info("{} table for medium \"{}\" channel {} (albedo {:.4g}, g {}, m {}, extent {} mfp): {}",
                        source == SourceType::kPoint ? "point" : "segment", medium.name, c, albedo, medium.g,
                        options.min_order, extent, built ? "built" : "from cache");
@@ -120,6 +134,7 @@ void TableSet::BuildGains(const Scene& scene, int medium_index, const TableOptio
       if (!slot) {
         slot = std::make_shared<const HalfspaceGain>(def);
         ++gains_;
+        gain_records_.push_back({def, slot->seconds(), slot->relative_error()});
         spdlog::info(
             "halfspace gain for medium \"{}\" channel {} (albedo {:.4g}, g {}, m {}, IOR {}): {} photons, "
             "{:.2f} s, relative error {:.2g}",

@@ -50,6 +50,24 @@ struct MediumTables {
   }
 };
 
+/// One distinct table of a TableSet, as the job's sidecar reports it.
+struct TableRecord {
+  TableDefinition definition;
+  bool built = false;   // false: loaded from the cache
+  double seconds = 0;   // building (or loading) it
+  std::string path;     // its cache file
+  int64_t file_bytes = 0;
+  double codec_error = 0;        // RMS, relative, against the uncompressed table
+  double statistical_error = 0;  // RMS standard error / RMS value
+};
+
+/// One half-space gain of a TableSet.
+struct GainRecord {
+  HalfspaceGainDefinition definition;
+  double seconds = 0;
+  double relative_error = 0;
+};
+
 class TableSet {
  public:
   /// Throws std::invalid_argument for a scattering medium without absorption
@@ -66,6 +84,8 @@ class TableSet {
   int num_tables() const { return built_ + loaded_; }
   /// Halfspace gains traced (they are not cached on disk).
   int num_gains() const { return gains_; }
+  const std::vector<TableRecord>& table_records() const { return table_records_; }
+  const std::vector<GainRecord>& gain_records() const { return gain_records_; }
 
  private:
   using GainKey = std::tuple<double, double, double, double>;  // albedo, g, eta, extent
@@ -73,6 +93,8 @@ class TableSet {
   void BuildGains(const Scene& scene, int medium, const TableOptions& options, GainCache& cache);
 
   std::vector<MediumTables> media_;
+  std::vector<TableRecord> table_records_;
+  std::vector<GainRecord> gain_records_;
   double seconds_ = 0;
   int built_ = 0, loaded_ = 0, gains_ = 0;
 };

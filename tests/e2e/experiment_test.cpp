@@ -171,10 +171,28 @@ TEST_F(ExperimentTest, TableMethodsBuildTablesOnceAndMeasureOrdersAboveM) {
   const auto r = RunHaze("run " + Write(m) + " -q -o " + Out("t"), env);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json res = Read(Out("t/results.json"));
-  ASSERT_EQ(res["tables"].size(), 2u);  // one tables stage per job, timed apart
-  EXPECT_GT(res["tables"][0]["built"].get<int>(), 0);
-  EXPECT_EQ(res["tables"][1]["built"], 0);  // the second seed loads what the first built
-  EXPECT_EQ(res["tables"][1]["from_cache"], res["tables"][0]["built"]);
+  // One row per table per job: the first seed builds, the second loads
+  // what the first built (same file, same size).
+  ASSERT_EQ(res["tables"].size() % 2, 0u) << res["tables"].dump();
+  ASSERT_GT(res["tables"].size(), 0u);
+  const size_t per_job = res["tables"].size() / 2;
+  for (size_t i = 0; i < res["tables"].size(); ++i) {
+    const json& t = res["tables"][i];
+    const bool first = i < per_job;
+    EXPECT_EQ(t["job"], res["jobs"][first ? 0 : 1]["id"]);
+    EXPECT_EQ(t["from_cache"].get<bool>(), !first) << t.dump();
+    EXPECT_EQ(t["source"], "segment");  // vrl_ms reads segment tables only
+    EXPECT_EQ(t["photons"], 2048);
+    EXPECT_GT(t["bytes"].get<int64_t>(), 0);
+    EXPECT_GT(t["statistical_error"].get<double>(), 0);
+    EXPECT_LE(t["codec_error"].get<double>(), 0.01);  // the default tolerance
+    EXPECT_TRUE(fs::exists(t["file"].get<std::string>())) << t.dump();
+    if (!first) {
+      EXPECT_EQ(t["file"], res["tables"][i - per_job]["file"]);
+    }
+  }
+  EXPECT_GT(res["jobs"][0]["tables"]["built"].get<int>(), 0);
+  EXPECT_EQ(res["jobs"][1]["tables"]["built"], 0);
   for (const json& j : res["jobs"]) {
     EXPECT_GT(j["table_seconds"].get<double>(), 0);
     const json& metrics = j["final"]["metrics"];

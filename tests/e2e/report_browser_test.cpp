@@ -179,10 +179,17 @@ void MakeResults(const fs::path& dir) {
       {"metric_layers", {"color", "order.1"}},
       {"thresholds", kThresholds},
       {"mask", "all"},
-      {"tables", json::array({{{"medium", "milky"},
-                               {"channel", 0},
+      {"tables", json::array({{{"job", "sphere.vrl_ms.s1"},
+                               {"source", "segment"},
+                               {"albedo", 0.99},
+                               {"g", 0},
+                               {"min_order", 3},
+                               {"extent", 24},
+                               {"photons", 1048576},
                                {"seconds", 12.3},
                                {"bytes", 30000},
+                               {"codec_error", 2e-8},
+                               {"statistical_error", 0.035},
                                {"from_cache", false}}})},
       {"references", refs},
       {"jobs", jobs},
@@ -333,7 +340,7 @@ TEST(ReportTest, SyntheticResultsProduceCompleteSelfContainedHtml) {
   EXPECT_NE(html.find("data-status=\"failed\""), std::string::npos);
   EXPECT_NE(html.find("data-status=\"warn\""), std::string::npos);  // discarded samples
   EXPECT_NE(html.find("<h2>Tables</h2>"), std::string::npos);
-  EXPECT_NE(html.find("milky"), std::string::npos);
+  EXPECT_NE(html.find("<td>sphere.vrl_ms.s1</td><td>segment</td><td>0.99</td>"), std::string::npos);
   EXPECT_NE(html.find("<details><summary>manifest</summary>"), std::string::npos);
   EXPECT_NE(html.find("data-axis=\"ms_order\""), std::string::npos);
   EXPECT_NE(html.find("class=\"band\""), std::string::npos);  // 2 seeds: min..max band

@@ -106,6 +106,55 @@ TEST(TablesCli, BothSourcesGoToSuffixedFiles) {
   EXPECT_TRUE(Contains(help.output, ".point/.segment")) << help.output;
 }
 
+// --sweep: one row per tolerance (tolerance %, coefficients/cell, bytes,
+// table error %, lookup error %). The codec's criterion is per cell, so the
+// whole table's RMS error stays within each tolerance, and a looser one
+// never takes more bytes or coefficients.
+TEST(TablesCli, SweepReportsSizeAgainstErrorWithinEachTolerance) {
+  TempDir dir;
+  const auto r = RunHaze(
+      "tables build --albedo 0.9 --g 0.8 --source point --photons 20000 --extent 5 --grid 8 16 12 6 -q "
+      "--sweep 0.001 0.01 0.1 -o " +
+      (dir.path() / "t.hzt").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(Contains(r.output, "size vs error")) << r.output;
+  std::istringstream lines(r.output.substr(r.output.find("size vs error")));
+  std::string line;
+  std::getline(lines, line);  // the title
+  std::getline(lines, line);  // the column names
+  struct RowValues {
+    double tolerance, coefficients, bytes, table_error, lookup_error;
+  };
+  std::vector<RowValues> rows;
+  for (int i = 0; i < 3 && std::getline(lines, line); ++i) {
+    RowValues v{};
+    ASSERT_EQ(std::sscanf(line.c_str(), " %lf%% %lf %lf %lf%% %lf%%", &v.tolerance, &v.coefficients, &v.bytes,
+                          &v.table_error, &v.lookup_error),
+              5)
+        << line;
+    rows.push_back(v);
+  }
+  ASSERT_EQ(rows.size(), 3u) << r.output;
+  const double tolerances[] = {0.1, 1, 10};  // per cent
+  for (size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_DOUBLE_EQ(rows[i].tolerance, tolerances[i]);
+    EXPECT_LE(rows[i].table_error, rows[i].tolerance) << r.output;
+    EXPECT_GE(rows[i].lookup_error, 0);
+    EXPECT_LE(rows[i].coefficients, 12 * 6);
+    if (i > 0) {
+      EXPECT_LE(rows[i].coefficients, rows[i - 1].coefficients) << r.output;
+      EXPECT_LE(rows[i].bytes, rows[i - 1].bytes) << r.output;
+    }
+  }
+  // Not vacuous: at g = 0.8 the tightest tolerance keeps several lobes per cell.
+  EXPECT_GT(rows[0].coefficients, 2 * rows[2].coefficients) << r.output;
+
+  const auto cached = RunHaze(std::string("tables build --source point ") + kSmall + " --sweep 0.01",
+                              "HAZE_CACHE_DIR=" + (dir.path() / "cache").string());
+  EXPECT_EQ(cached.exit_code, 2) << cached.output;
+  EXPECT_TRUE(Contains(cached.output, "--sweep needs -o")) << cached.output;
+}
+
 TEST(TablesCli, BuildWithoutOutputUsesTheCache) {
   TempDir dir;
   const std::string env = "HAZE_CACHE_DIR=" + (dir.path() / "cache").string();
@@ -131,6 +180,7 @@ TEST(TablesCli, BadInputExitsWithCode2) {
       {"--albedo 0.9 --g 0 --extent -3", "extent must be positive"},
       {"--albedo 0.9 --g 0 --source line", "--source: expected point, segment or both"},
       {"--albedo 0.9 --g 0 --tolerance 0", "--tolerance"},
+      {"--albedo 0.9 --g 0 --sweep 0.01 1.5", "--sweep: expected tolerances in (0, 1)"},
   };
   for (const Case& c : cases) {
     const auto r = RunHaze("tables build " + c.args + " --photons 100 -o " + out);
