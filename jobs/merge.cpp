@@ -288,7 +288,8 @@ ExperimentSummary RunMerge(const MergeOptions& o) {
     sidecar["checkpoint_seconds"] = checkpoint;
     sidecar["table_seconds"] = tables;
     if (parts[0].meta.contains("tables"))
-      sidecar["tables"] = {{"built", built}, {"from_cache", loaded}, {"list", table_list}, {"gains", gain_list}};
+      sidecar["tables"] = {
+          {"built", built}, {"from_cache", loaded}, {"list", table_list}, {"gains", gain_list}};
     sidecar["discarded_samples"] = film->discarded();
     sidecar["interrupted"] = false;
     sidecar["complete"] = true;

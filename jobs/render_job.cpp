@@ -64,6 +64,7 @@ nlohmann::json TablesJson(const TableSet& tables) {
                      {"ior", r.definition.eta},
                      {"extent", r.definition.extent},
                      {"photons", r.definition.photons},
+                     {"from_cache", !r.built},
                      {"seconds", r.seconds},
                      {"relative_error", r.relative_error}});
   return {{"built", tables.tables_built()},

@@ -82,7 +82,8 @@ void PrintCodecAndFile(const TableFileInfo& info, const std::string& path) {
 // measure of quadrilinear lookups at random points, uniform in the grid's
 // coordinates (so weighted as the grid spends its resolution: toward the
 // source and the axis), which is what an integrator reads.
-void PrintSizeVsError(const MsTable& table, const TableBuildStats& stats, const std::vector<double>& tolerances) {
+void PrintSizeVsError(const MsTable& table, const TableBuildStats& stats,
+                      const std::vector<double>& tolerances) {
   const TableDefinition& d = table.definition();
   const TableGrid& g = d.grid;
   constexpr int kProbes = 1 << 16;

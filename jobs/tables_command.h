@@ -26,8 +26,8 @@ struct TablesArgs {
   uint64_t seed = 1;
   double tolerance = 0.01;
   int threads = 0;
-  std::vector<int> grid;  // n_rho n_z n_cos n_phi; empty: the default grid
-  std::string output;     // empty: the table cache
+  std::vector<int> grid;      // n_rho n_z n_cos n_phi; empty: the default grid
+  std::string output;         // empty: the table cache
   std::vector<double> sweep;  // codec tolerances to report size against error for
 
   // info, slice

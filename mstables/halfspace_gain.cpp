@@ -144,7 +144,8 @@ std::vector<double> AzimuthalPhase(int n_mu, double g) {
 }
 }  // namespace
 
-HalfspaceGain::HalfspaceGain(const HalfspaceGainDefinition& def) : def_(def) {
+namespace {
+void ValidateGainDefinition(const HalfspaceGainDefinition& def) {
   if (!(def.albedo > 0 && def.albedo < 1))
     throw std::invalid_argument("halfspace gain: albedo must be in (0, 1)");
   if (!(std::abs(def.g) < 1)) throw std::invalid_argument("halfspace gain: |g| must be < 1");
@@ -152,6 +153,24 @@ HalfspaceGain::HalfspaceGain(const HalfspaceGainDefinition& def) : def_(def) {
   if (!(def.eta > 0)) throw std::invalid_argument("halfspace gain: eta must be > 0");
   if (!(def.extent > 0) || def.n_depth < 1 || def.n_mu < 1 || def.photons < kBlocks)
     throw std::invalid_argument("halfspace gain: extent, grid and photons must be positive");
+}
+}  // namespace
+
+HalfspaceGain::HalfspaceGain(const HalfspaceGainDefinition& def, std::vector<float> gain,
+                             double relative_error, double seconds)
+    : def_(def), gain_(std::move(gain)), relative_error_(relative_error), seconds_(seconds) {
+  ValidateGainDefinition(def);
+  if (gain_.size() != size_t(def.n_depth) * size_t(def.n_mu))
+    throw std::invalid_argument("halfspace gain: " + std::to_string(gain_.size()) + " values for a " +
+                                std::to_string(def.n_depth) + " x " + std::to_string(def.n_mu) + " grid");
+  for (const float v : gain_)
+    if (!(std::isfinite(v) && v > 0))
+      throw std::invalid_argument("halfspace gain: value " + std::to_string(v) +
+                                  " is not finite and positive");
+}
+
+HalfspaceGain::HalfspaceGain(const HalfspaceGainDefinition& def) : def_(def) {
+  ValidateGainDefinition(def);
   const auto start = std::chrono::steady_clock::now();
   const size_t cells = size_t(def.n_depth) * size_t(def.n_mu);
   std::vector<Tally> blocks(kBlocks);

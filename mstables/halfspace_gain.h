@@ -50,6 +50,11 @@ class HalfspaceGain {
   /// Throws std::invalid_argument for an albedo outside (0, 1), |g| >= 1,
   /// m < 2, eta <= 0, or a non-positive extent, grid or photon count.
   explicit HalfspaceGain(const HalfspaceGainDefinition& def);
+  /// A gain traced earlier (a cache file, gain_file.h): `gain` is
+  /// [depth][mu]. Throws std::invalid_argument if the definition is invalid
+  /// or the values do not fit it (size, or a value not finite and > 0).
+  HalfspaceGain(const HalfspaceGainDefinition& def, std::vector<float> gain, double relative_error,
+                double seconds);
 
   const HalfspaceGainDefinition& definition() const { return def_; }
   /// G at optical depth `depth` below the boundary, for w_o with cosine
@@ -60,6 +65,7 @@ class HalfspaceGain {
   /// (from the spread of 8 photon blocks), relative to G.
   double relative_error() const { return relative_error_; }
   double seconds() const { return seconds_; }
+  const std::vector<float>& values() const { return gain_; }
 
  private:
   HalfspaceGainDefinition def_;

@@ -7,6 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "mstables/gain_file.h"
 #include "mstables/table_codec.h"
 #include "mstables/table_file.h"
 
@@ -49,6 +50,30 @@ MsTable TableCache::GetOrBuild(const TableDefinition& def, double tolerance, boo
   // Read back what was written: the same values a later hit returns, and a
   // check of the write itself.
   return ReadTableFile(path);
+}
+
+std::string TableCache::GainPathFor(const HalfspaceGainDefinition& def) const {
+  return (std::filesystem::path(dir_) / ("gain-" + GainKey(def) + ".json")).string();
+}
+
+HalfspaceGain TableCache::GetOrBuildGain(const HalfspaceGainDefinition& def, bool* built) {
+  const std::string path = GainPathFor(def);
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec)) {
+    try {
+      HalfspaceGain gain = ReadGainFile(path);
+      if (GainKey(gain.definition()) != GainKey(def))
+        throw std::runtime_error(path + ": the file describes a different gain than its key");
+      if (built) *built = false;
+      return gain;
+    } catch (const std::runtime_error& e) {
+      spdlog::warn("table cache: tracing a bad gain entry again: {}", e.what());
+    }
+  }
+  HalfspaceGain gain(def);  // throws std::invalid_argument for a bad definition
+  WriteGainFile(path, gain);
+  if (built) *built = true;
+  return gain;
 }
 
 std::string DefaultTableCacheDir() {

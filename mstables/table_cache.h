@@ -1,5 +1,6 @@
 // An on-disk cache of multiple-scattering tables, keyed by everything that
-// defines them (DefinitionKey): <dir>/<key>.hzt. Entries are written
+// defines them (DefinitionKey): <dir>/<key>.hzt, and of the half-space gains
+// traced with them: <dir>/gain-<key>.json. Entries are written
 // atomically, so concurrent builders of one key at worst both build it; a
 // missing, corrupt, truncated or mismatched entry is rebuilt and replaced,
 // with a warning naming the file and the reason.
@@ -7,6 +8,7 @@
 
 #include <string>
 
+#include "mstables/halfspace_gain.h"
 #include "mstables/ms_table.h"
 #include "mstables/table_builder.h"
 
@@ -25,6 +27,12 @@ class TableCache {
   /// `built`, if given, says which happened; `progress` reports the build.
   MsTable GetOrBuild(const TableDefinition& def, double tolerance, bool* built = nullptr,
                      const TableProgress& progress = {});
+
+  /// The cached half-space gain (<dir>/gain-<key>.json, gain_file.h), or a
+  /// new one traced and written; a damaged entry is traced again and
+  /// replaced, with a warning.
+  HalfspaceGain GetOrBuildGain(const HalfspaceGainDefinition& def, bool* built = nullptr);
+  std::string GainPathFor(const HalfspaceGainDefinition& def) const;
 
  private:
   std::string dir_;

@@ -108,13 +108,13 @@ TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& 
         (source == SourceType::kPoint ? media_[m].point : media_[m].segment)[size_t(c)] = slot;
       }
     }
-    if (options.halfspace_gains) BuildGains(scene, int(m), options, gain_cache);
+    if (options.halfspace_gains) BuildGains(scene, int(m), options, cache, gain_cache);
   }
   seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 void TableSet::BuildGains(const Scene& scene, int medium_index, const TableOptions& options,
-                          GainCache& cache) {
+                          TableCache& files, GainCache& cache) {
   const Medium& medium = scene.media[size_t(medium_index)];
   MediumTables& tables = media_[size_t(medium_index)];
   for (double eta : BoundaryIors(scene, medium_index)) {
@@ -132,13 +132,14 @@ void TableSet::BuildGains(const Scene& scene, int medium_index, const TableOptio
       def.seed = options.seed;
       auto& slot = cache[GainKey{def.albedo, def.g, eta, def.extent}];
       if (!slot) {
-        slot = std::make_shared<const HalfspaceGain>(def);
-        ++gains_;
-        gain_records_.push_back({def, slot->seconds(), slot->relative_error()});
+        bool built = false;
+        slot = std::make_shared<const HalfspaceGain>(files.GetOrBuildGain(def, &built));
+        gain_records_.push_back({def, built, slot->seconds(), slot->relative_error()});
         spdlog::info(
             "halfspace gain for medium \"{}\" channel {} (albedo {:.4g}, g {}, m {}, IOR {}): {} photons, "
-            "{:.2f} s, relative error {:.2g}",
-            medium.name, c, def.albedo, def.g, def.min_order, eta, def.photons, slot->seconds(),
+            "{}, relative error {:.2g}",
+            medium.name, c, def.albedo, def.g, def.min_order, eta, def.photons,
+            built ? fmt::format("traced in {:.2f} s", slot->seconds()) : std::string("from cache"),
             slot->relative_error());
       }
       per_channel[size_t(c)] = slot;

@@ -53,9 +53,9 @@ struct MediumTables {
 /// One distinct table of a TableSet, as the job's sidecar reports it.
 struct TableRecord {
   TableDefinition definition;
-  bool built = false;   // false: loaded from the cache
-  double seconds = 0;   // building (or loading) it
-  std::string path;     // its cache file
+  bool built = false;  // false: loaded from the cache
+  double seconds = 0;  // building (or loading) it
+  std::string path;    // its cache file
   int64_t file_bytes = 0;
   double codec_error = 0;        // RMS, relative, against the uncompressed table
   double statistical_error = 0;  // RMS standard error / RMS value
@@ -64,7 +64,8 @@ struct TableRecord {
 /// One half-space gain of a TableSet.
 struct GainRecord {
   HalfspaceGainDefinition definition;
-  double seconds = 0;
+  bool built = false;  // false: loaded from the cache
+  double seconds = 0;  // tracing it (when it was traced, if loaded)
   double relative_error = 0;
 };
 
@@ -82,21 +83,22 @@ class TableSet {
   int tables_loaded() const { return loaded_; }
   /// Distinct tables (after sharing).
   int num_tables() const { return built_ + loaded_; }
-  /// Halfspace gains traced (they are not cached on disk).
-  int num_gains() const { return gains_; }
+  /// Distinct half-space gains (traced, or loaded from the cache).
+  int num_gains() const { return int(gain_records_.size()); }
   const std::vector<TableRecord>& table_records() const { return table_records_; }
   const std::vector<GainRecord>& gain_records() const { return gain_records_; }
 
  private:
   using GainKey = std::tuple<double, double, double, double>;  // albedo, g, eta, extent
   using GainCache = std::map<GainKey, std::shared_ptr<const HalfspaceGain>>;
-  void BuildGains(const Scene& scene, int medium, const TableOptions& options, GainCache& cache);
+  void BuildGains(const Scene& scene, int medium, const TableOptions& options, TableCache& files,
+                  GainCache& cache);
 
   std::vector<MediumTables> media_;
   std::vector<TableRecord> table_records_;
   std::vector<GainRecord> gain_records_;
   double seconds_ = 0;
-  int built_ = 0, loaded_ = 0, gains_ = 0;
+  int built_ = 0, loaded_ = 0;
 };
 
 /// The relative IOR (eta_inside / eta_outside) a shape's boundary presents

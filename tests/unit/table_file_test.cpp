@@ -3,7 +3,6 @@
 // every kind of damage a file can suffer (truncation, flipped bytes, wrong
 // magic, garbage or mismatched headers).
 #include <gtest/gtest.h>
-#include <spdlog/sinks/ringbuffer_sink.h>
 #include <spdlog/spdlog.h>
 #include <xxhash.h>
 
@@ -26,6 +25,7 @@
 #include "mstables/table_cache.h"
 #include "mstables/table_codec.h"
 #include "mstables/table_file.h"
+#include "tests/common/log_capture.h"
 #include "tests/common/temp_dir.h"
 
 namespace haze {
@@ -33,6 +33,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using test::LogCapture;
 using test::TempDir;
 
 constexpr double kTolerance = 0.01;
@@ -311,25 +312,6 @@ TEST(TableFile, MissingFileNamesIt) {
 }
 
 // ---- TableCache ----------------------------------------------------------------------------------
-
-// Collects log lines while alive (warnings of the cache).
-class LogCapture {
- public:
-  LogCapture()
-      : sink_(std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(64)), previous_(spdlog::default_logger()) {
-    spdlog::set_default_logger(std::make_shared<spdlog::logger>("capture", sink_));
-  }
-  ~LogCapture() { spdlog::set_default_logger(previous_); }
-  std::string Text() const {
-    std::string out;
-    for (const auto& line : sink_->last_formatted()) out += line;
-    return out;
-  }
-
- private:
-  std::shared_ptr<spdlog::sinks::ringbuffer_sink_mt> sink_;
-  std::shared_ptr<spdlog::logger> previous_;
-};
 
 TEST(TableCache, BuildsOnceThenLoads) {
   TempDir dir;
