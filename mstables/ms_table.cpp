@@ -71,8 +71,10 @@ double MsTable::Evaluate(double rho, double z, double cos_theta, double phi) con
       }
     }
   }
+  // Node values may dip below zero next to a steep rise or an empty cell
+  // (cell_averages.h); a source term cannot.
   const double factor = SingularFactor(def_.source, def_.min_order, rho, z);
-  return factor > 0 ? sum / factor : 0;
+  return factor > 0 && sum > 0 ? sum / factor : 0;
 }
 
 double AtanNonNegative(double y, double x) {

@@ -49,7 +49,7 @@ class MsTable {
   const std::vector<float>& values() const { return values_; }
 
   /// S in optical units at (rho, z) for direction (cos theta, phi in [0, pi])
-  /// in the local frame; quadrilinear between cell centres; 0 beyond the
+  /// in the local frame; quadrilinear between cell centres, never negative; 0 beyond the
   /// extent.
   double Evaluate(double rho, double z, double cos_theta, double phi) const;
 
@@ -66,7 +66,7 @@ class MsTable {
  private:
   double At(int ir, int iz, int ic, int ip) const { return values_[def_.grid.Index(ir, iz, ic, ip)]; }
   TableDefinition def_;
-  std::vector<float> values_;  // SingularFactor * S at cell centres
+  std::vector<float> values_;  // SingularFactor * S: node values at cell centres (cell_averages.h)
 };
 
 /// atan2(y, x) for y >= 0, in [0, pi], to about 1e-5 rad (the lookups'

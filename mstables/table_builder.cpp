@@ -13,6 +13,7 @@
 
 #include "engine/core/rng.h"
 #include "engine/core/sampling.h"
+#include "mstables/cell_averages.h"
 #include "mstables/photon_rng.h"
 
 namespace haze {
@@ -277,6 +278,16 @@ MsTable BuildTable(const TableDefinition& def, TableBuildStats* stats, const Tab
       energy[cell] += s_mean[j] * s_mean[j];
     }
   });
+
+  // Lookups interpolate between cell centres: store node values whose
+  // interpolant keeps every cell's tallied integral (cell_averages.h), and
+  // report their errors, not the averages'.
+  CellAveragesToNodes(grid, values);
+  PropagateCellVariances(grid, variance);
+  std::fill(energy.begin(), energy.end(), 0.0);
+  for (size_t cell = 0; cell < cells; ++cell)
+    for (size_t j = 0; j < dirs; ++j)
+      energy[cell] += double(values[cell * dirs + j]) * double(values[cell * dirs + j]);
 
   if (stats) {
     TableBuildStats st;

@@ -10,7 +10,9 @@
 // per cell, S_j = albedo * sum_i M_ji L_i, with M the bin-averaged HG phase
 // normalised so that it conserves energy exactly. Deposits carry the
 // table's singular factor at the flight's midpoint in the cell, so the cell
-// averages are of the smooth factor * S.
+// averages are of the smooth factor * S. The table then stores node values
+// at the cell centres whose interpolant has exactly those cell averages
+// (cell_averages.h), not the averages themselves.
 //
 // Absorption is analog (Russian roulette with survival albedo at every
 // event: cheaper per unit error than expected-value weights, which trace
@@ -19,7 +21,8 @@
 // `dropped`. Photons are split into a fixed number of blocks, each with its
 // own histogram, summed in block order: the table depends on the seed and
 // photon count only, not on the thread count. The spread between blocks
-// gives the table's error estimate.
+// gives the table's error estimate, carried through to the node values
+// (cell_averages.h), which hold somewhat more noise than the averages.
 #pragma once
 
 #include <cstdint>

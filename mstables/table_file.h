@@ -22,7 +22,9 @@
 
 namespace haze {
 
-inline constexpr int kTableFormatVersion = 1;
+// 2: node values of a conserving interpolant (cell_averages.h); 1 held the
+// cell averages themselves.
+inline constexpr int kTableFormatVersion = 2;
 inline constexpr const char* kTableFileMagic = "HAZEMST1\n";
 inline constexpr const char* kTableFileExtension = ".hzt";
 

@@ -8,7 +8,9 @@
 // rho = extent * u^2 with u in [0, 1], z = extent * v |v| with v in [-1, 1],
 // cells uniform in (u, v). Directions are uniform in (cos theta, phi), so
 // every angular bin has the same solid angle. Values are stored at cell
-// centres, with the source singularity factored out (SingularFactor).
+// centres, as node values of the lookups' interpolant that keep each cell's
+// integral (cell_averages.h), with the source singularity factored out
+// (SingularFactor).
 #pragma once
 
 #include <algorithm>

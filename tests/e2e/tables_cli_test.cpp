@@ -49,7 +49,7 @@ TEST(TablesCli, BuildInfoAndSliceOfADefaultGridTable) {
 
   const auto info = RunHaze("tables info " + table);
   ASSERT_EQ(info.exit_code, 0) << info.output;
-  for (const char* part : {"format 1", "point table: albedo 0.9, g 0.3, m 3, extent 5 mfp",
+  for (const char* part : {"format 2", "point table: albedo 0.9, g 0.3, m 3, extent 5 mfp",
                            "4096 photons, seed 1", "tolerance 1%", "zstd", "checksum   ok"})
     EXPECT_TRUE(Contains(info.output, part)) << part << " missing in:\n" << info.output;
   EXPECT_TRUE(Contains(info.output, DefinitionKey(ReadTableFileInfo(table).definition, 0.01))) << info.output;

@@ -186,7 +186,7 @@ TEST(TableFile, DefinitionKeyChangesWithEveryDefiningField) {
   EXPECT_EQ(DefinitionKey(TableDefinition(base), kTolerance), key) << "a copy has the same key";
   // Pinned: a change of the canonical form silently orphans every cache
   // entry; if it is intended, bump kTableFormatVersion and update this.
-  EXPECT_EQ(key, "8c75501962d7bee7");
+  EXPECT_EQ(key, "ea7503236ebf2fca");
 
   std::vector<std::function<void(TableDefinition&)>> edits = {
       [](TableDefinition& d) { d.source = SourceType::kSegment; },
@@ -270,15 +270,17 @@ TEST_F(TableFileTest, WrongMagicIsDetected) {
 }
 
 TEST_F(TableFileTest, GarbageHeaderIsDetected) {
-  WriteAll(path_, "HAZEMST1\n{\"format_version\": 1, oops\n" + bytes_.substr(PayloadOffset(bytes_)));
+  WriteAll(path_, "HAZEMST1\n{\"format_version\": 2, oops\n" + bytes_.substr(PayloadOffset(bytes_)));
   ExpectReadFails(path_, "malformed header: not JSON", "not JSON");
   WriteAll(path_, "HAZEMST1\n" + std::string(100000, 'x'));
   ExpectReadFails(path_, "malformed header: longer than", "no newline");
   WriteAll(path_, "HAZEMST1\n[1, 2]\n");
   ExpectReadFails(path_, "malformed header: /: expected an object", "an array");
 
-  EditHeader([](json& h) { h["format_version"] = 2; });
-  ExpectReadFails(path_, "table format version 2, this haze reads version 1", "version 2");
+  EditHeader([](json& h) { h["format_version"] = 1; });
+  ExpectReadFails(path_, "table format version 1, this haze reads version 2", "version 1");
+  EditHeader([](json& h) { h["format_version"] = 3; });
+  ExpectReadFails(path_, "table format version 3, this haze reads version 2", "version 3");
   EditHeader([](json& h) { h.erase("format_version"); });
   ExpectReadFails(path_, "malformed header: /format_version: missing", "no version");
   EditHeader([](json& h) { h.erase("header_xxh64"); });
