@@ -125,7 +125,9 @@ double RoundedExtent(double optical_chord);
 /// e^-16 and more: a fixed grid spread over a longer range only loses
 /// resolution near the source (on a 100-mfp slab at albedo 0.5 and g 0.7
 /// the laterally integrated field came out 6.4 % high at extent 192, 3.0 %
-/// at 24). Rounded by RoundedExtent.
+/// at 24, when tables held cell averages; conserving node values,
+/// cell_averages.h, took most of that away, but what a coarse cell cannot
+/// resolve it still cannot). Rounded by RoundedExtent.
 double TableExtent(double optical_chord, double albedo, double g);
 
 }  // namespace haze
