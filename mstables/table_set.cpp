@@ -96,10 +96,14 @@ TableSet::TableSet(const Scene& scene, const TableOptions& options, TableCache& 
           record.seconds =
               std::chrono::duration<double>(std::chrono::steady_clock::now() - table_start).count();
           record.path = cache.PathFor(def, options.tolerance);
-          const TableFileInfo info = ReadTableFileInfo(record.path);  // the header only
-          record.file_bytes = info.file_bytes;
-          record.codec_error = info.rms_relative_error;
-          record.statistical_error = info.stats.relative_error;
+          try {  // the header only; the table itself is already in memory
+            const TableFileInfo info = ReadTableFileInfo(record.path);
+            record.file_bytes = info.file_bytes;
+            record.codec_error = info.rms_relative_error;
+            record.statistical_error = info.stats.relative_error;
+          } catch (const std::runtime_error& e) {  // replaced or removed since: only the report loses
+            spdlog::warn("cannot describe the table just loaded: {}", e.what());
+          }
           table_records_.push_back(record);
           spdlog::info("{} table for medium \"{}\" channel {} (albedo {:.4g}, g {}, m {}, extent {} mfp): {}",
                        source == SourceType::kPoint ? "point" : "segment", medium.name, c, albedo, medium.g,

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/scene/scene.h"
+#include "engine/util/hash.h"
 #include "mstables/gain_file.h"
 #include "mstables/table_cache.h"
 #include "mstables/table_set.h"
@@ -42,6 +43,13 @@ std::string ReadAll(const fs::path& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+// A gain document with a valid checksum, as WriteGainFile computes it.
+std::string WithChecksum(const std::string& text) {
+  nlohmann::json doc = nlohmann::json::parse(text);
+  doc["xxh64"] = Hex64(Xxh64(doc.dump()));
+  return doc.dump();
 }
 
 TEST(GainFile, RoundTripGivesIdenticalValues) {
@@ -97,6 +105,14 @@ TEST(GainFile, DamageIsAnErrorNamingTheFile) {
       {good.substr(0, good.size() / 2), "not JSON"},
       {"[1, 2]", "not a JSON object"},
       {R"({"format": "something-else"})", "not a haze half-space gain file"},
+      {WithChecksum(R"({"definition": {"albedo": 0.9, "eta": 1.5, "extent": 8.0, "g": 0.3, "min_order": 3,
+          "n_depth": 1e30, "n_mu": 6, "photons": 4096, "seed": 1}, "format": "haze-halfspace-gain-1",
+          "gain": [1], "relative_error": 0, "seconds": 0})"),
+       "\"n_depth\" is not an integer"},
+      {WithChecksum(R"({"definition": {"albedo": 0.9, "eta": 1.5, "extent": 8.0, "g": 0.3, "min_order": 3,
+          "n_depth": 1, "n_mu": 2, "photons": 4096, "seed": 1}, "format": "haze-halfspace-gain-1",
+          "gain": [1], "relative_error": 0, "seconds": 0})"),
+       "1 values for a 1 x 2 grid"},
       {"", "not JSON"}};
   for (const auto& [text, message] : cases) {
     std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
