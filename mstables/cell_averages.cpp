@@ -60,7 +60,7 @@ std::array<double, 3> Row(int i, int n, bool rho) {
 }
 
 // Thomas' algorithm, factored once per axis: solves A x = d for the
-// tridiagonal A with rows `rows`, in place on a strided line of `values`.
+// tridiagonal A of Row(), in place on a strided line of `values`.
 class TridiagonalSolver {
  public:
   TridiagonalSolver(int n, bool rho) : n_(n), c_(size_t(n)), inv_(size_t(n)), a_(size_t(n)) {
