@@ -467,9 +467,8 @@ json ExperimentState::GroupEntries() {
 void ExperimentState::WriteResults(bool final_write) {
   results_["updated_at"] = UtcNow();
   results_["jobs"] = entries_;
-  // The tables stage of each job that has one (built, or loaded from the
+  // One row per table of each job's tables stage (built, or loaded from the
   // cache a previous job filled), timed apart from its render.
-  // One row per table per job (a job's stage may also hold half-space gains).
   results_["tables"] = json::array();
   for (const json& e : entries_) {
     if (!e.contains("tables") || !e["tables"].contains("list")) continue;

@@ -244,7 +244,7 @@ MsTable BuildTable(const TableDefinition& def, TableBuildStats* stats, const Tab
   const std::vector<double> q = PhaseMatrix(grid, def.g);
   const size_t dirs = grid.num_dirs(), cells = grid.num_cells();
   std::vector<float> values(grid.size());
-  std::vector<double> variance(cells, 0.0), energy(cells, 0.0);
+  std::vector<double> variance(cells, 0.0);
   const double per_block_photons = double(def.photons) / kBlocks;
   tbb::parallel_for(size_t(0), cells, [&](size_t cell) {
     const int ir = int(cell / size_t(grid.n_z)), iz = int(cell % size_t(grid.n_z));
@@ -275,27 +275,20 @@ MsTable BuildTable(const TableDefinition& def, TableBuildStats* stats, const Tab
     for (size_t j = 0; j < dirs; ++j) {
       values[cell * dirs + j] = float(s_mean[j]);
       variance[cell] += s_var[j];
-      energy[cell] += s_mean[j] * s_mean[j];
     }
   });
 
   // Lookups interpolate between cell centres: store node values whose
-  // interpolant keeps every cell's tallied integral (cell_averages.h), and
-  // report their errors, not the averages'.
+  // interpolant keeps every cell's tallied integral (cell_averages.h).
   CellAveragesToNodes(grid, values);
-  PropagateCellVariances(grid, variance);
-  std::fill(energy.begin(), energy.end(), 0.0);
-  for (size_t cell = 0; cell < cells; ++cell)
-    for (size_t j = 0; j < dirs; ++j)
-      energy[cell] += double(values[cell * dirs + j]) * double(values[cell * dirs + j]);
 
   if (stats) {
     TableBuildStats st;
+    // The errors reported are the node values', not the averages'.
+    PropagateCellVariances(grid, variance);
     double var_sum = 0, energy_sum = 0;
-    for (size_t c = 0; c < cells; ++c) {
-      var_sum += variance[c];
-      energy_sum += energy[c];
-    }
+    for (size_t c = 0; c < cells; ++c) var_sum += variance[c];
+    for (const float v : values) energy_sum += double(v) * double(v);
     double block_sum = 0, block_sum2 = 0;
     for (const Block& b : blocks) {
       st.inside_integral += b.inside;

@@ -32,13 +32,6 @@ namespace fs = std::filesystem;
 constexpr int kSize = 16;
 const std::vector<double> kThresholds = {0.1, 0.03, 0.01};
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 ImageLayer Reference(double albedo) {
   ImageLayer layer{"color", kSize, kSize, std::vector<float>(3 * kSize * kSize)};
   for (int y = 0; y < kSize; ++y)
@@ -283,7 +276,7 @@ TEST(ReportTest, SyntheticResultsProduceCompleteSelfContainedHtml) {
   WriteReport(dir.path());
   const fs::path report = dir.path() / "report.html";
   ASSERT_TRUE(fs::exists(report));
-  const std::string html = ReadText(report);
+  const std::string html = test::ReadFileBytes(report);
   if (const char* keep = std::getenv("HAZE_KEEP_REPORT"))
     fs::copy_file(report, keep, fs::copy_options::overwrite_existing);  // To look at it.
 
@@ -368,7 +361,7 @@ TEST(ReportTest, OnlyPendingJobsAndNoReferences) {
       {"references", json::array()},
       {"jobs", jobs}}.dump();
   WriteReport(dir.path());
-  const std::string html = ReadText(dir.path() / "report.html");
+  const std::string html = test::ReadFileBytes(dir.path() / "report.html");
   EXPECT_EQ(ChartCounts(html), (std::map<std::string, int>{{"error-vs-time", 1}, {"speed-vs-accuracy", 1}}));
   EXPECT_NE(html.find("data-count=\"pending\">2 pending"), std::string::npos);
   EXPECT_NE(html.find("no reference yet"), std::string::npos);
@@ -450,8 +443,8 @@ BrowserRun RunChromium(const fs::path& work, const std::string& name, const std:
       profile.string() + "' " + mode + " > '" + out + "' 2> '" + log + "'";
   BrowserRun run;
   run.exit_code = Shell(command);
-  run.dom = ReadText(out);
-  run.log = ReadText(log);
+  run.dom = test::ReadFileBytes(out);
+  run.log = test::ReadFileBytes(log);
   return run;
 }
 
@@ -492,7 +485,7 @@ TEST(ReportBrowserTest, RendersInHeadlessChromiumWithoutErrors) {
 
   // Negative control: the same checks must catch a script error, an undecodable image and an external
   // resource (refused by the report's Content-Security-Policy).
-  std::string broken = ReadText(report);
+  std::string broken = test::ReadFileBytes(report);
   broken.insert(broken.rfind("</body>"),
                 "<script>definitelyNotDefined();</script><img src=\"data:image/png;base64,iVBORw0KGgoAAAA\">"
                 "<img src=\"https://example.invalid/x.png\">");

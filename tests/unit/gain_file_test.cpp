@@ -38,13 +38,6 @@ HalfspaceGainDefinition SmallGain() {
   return def;
 }
 
-std::string ReadAll(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // A gain document with a valid checksum, as WriteGainFile computes it.
 std::string WithChecksum(const std::string& text) {
   nlohmann::json doc = nlohmann::json::parse(text);
@@ -93,7 +86,7 @@ TEST(GainFile, DamageIsAnErrorNamingTheFile) {
   TempDir dir;
   const std::string path = (dir.path() / "g.json").string();
   WriteGainFile(path, HalfspaceGain(SmallGain()));
-  const std::string good = ReadAll(path);
+  const std::string good = test::ReadFileBytes(path);
   std::string digit = good;
   const size_t at = digit.find("\"gain\":[") + 9;
   digit[at] = digit[at] == '1' ? '2' : '1';
@@ -141,7 +134,7 @@ TEST(GainCache, TracesOnceThenLoadsAndRetracesADamagedEntry) {
   EXPECT_FALSE(built);
   EXPECT_EQ(second.values(), first.values());
 
-  std::ofstream(path, std::ios::binary | std::ios::trunc) << ReadAll(path).substr(0, 100);
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << test::ReadFileBytes(path).substr(0, 100);
   LogCapture log;
   const HalfspaceGain again = cache.GetOrBuildGain(def, &built);
   EXPECT_TRUE(built);

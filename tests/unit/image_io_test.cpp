@@ -26,13 +26,6 @@ namespace fs = std::filesystem;
 
 using test::TempDir;
 
-std::string ReadAll(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 ImageLayer MakeLayer(const std::string& name, int width, int height, float seed) {
   ImageLayer layer{name, width, height, std::vector<float>(3 * static_cast<size_t>(width) * height)};
   // Spread values over many magnitudes and both signs to catch any lossy conversion.
@@ -101,7 +94,7 @@ TEST(ImageIoTest, ExrUsesLayerDotComponentChannelNames) {
   image.layers.push_back(MakeLayer("depth", 2, 2, 1.0f));
   WriteExr(path, image);
   // Channel names are stored as plain text in the header.
-  const std::string bytes = ReadAll(path);
+  const std::string bytes = test::ReadFileBytes(path);
   for (const char* name : {"color.R", "color.G", "color.B", "depth.R", "depth.G", "depth.B"}) {
     EXPECT_NE(bytes.find(name), std::string::npos) << name;
   }
@@ -180,7 +173,7 @@ TEST(ImageIoTest, ReadingTruncatedFileThrows) {
   ImageFile image;
   image.layers.push_back(MakeLayer("color", 64, 64, 1.0f));
   WriteExr(path, image);
-  const std::string bytes = ReadAll(path);
+  const std::string bytes = test::ReadFileBytes(path);
   const fs::path truncated = dir.path() / "truncated.exr";
   WriteTextAtomically(truncated, bytes.substr(0, bytes.size() * 2 / 3));
   ExpectThrowsMentioning([&] { ReadExr(truncated); }, truncated.string());
@@ -203,7 +196,7 @@ struct DecodedPng {
 };
 
 DecodedPng DecodePng(const fs::path& path) {
-  const std::string bytes = ReadAll(path);
+  const std::string bytes = test::ReadFileBytes(path);
   DecodedPng out;
   int channels = 0;
   unsigned char* data =
@@ -269,7 +262,7 @@ TEST(AtomicFileTest, WritesTextAndLeavesNoTempFiles) {
   const fs::path path = dir.path() / "a" / "b" / "out.txt";
   WriteTextAtomically(path, "first");
   WriteTextAtomically(path, std::string("second\0with nul", 15));
-  EXPECT_EQ(ReadAll(path), std::string("second\0with nul", 15));
+  EXPECT_EQ(test::ReadFileBytes(path), std::string("second\0with nul", 15));
   ImageFile image;
   image.layers.push_back(MakeLayer("color", 3, 3, 1.0f));
   WriteExr(dir.path() / "a" / "img.exr", image);
@@ -295,7 +288,7 @@ TEST(AtomicFileTest, ThrowingWriterKeepsOldFileAndRemovesTemp) {
                                      throw std::runtime_error("interrupted");
                                    }),
                std::runtime_error);
-  EXPECT_EQ(ReadAll(path), "old contents");
+  EXPECT_EQ(test::ReadFileBytes(path), "old contents");
   EXPECT_EQ(seen_tmp.parent_path(), path.parent_path());  // Same directory: rename stays atomic.
   EXPECT_NE(seen_tmp, path);
   EXPECT_FALSE(fs::exists(seen_tmp));
@@ -315,7 +308,7 @@ TEST(AtomicFileTest, TempNamesAreUnique) {
     std::ofstream(tmp) << "2";
   });
   EXPECT_NE(first, second);
-  EXPECT_EQ(ReadAll(path), "2");
+  EXPECT_EQ(test::ReadFileBytes(path), "2");
 }
 
 TEST(AtomicFileTest, WriterThatCreatesNothingFailsCleanly) {

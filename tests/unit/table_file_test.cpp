@@ -68,13 +68,6 @@ Built Build(const TableDefinition& def) {
   return b;
 }
 
-std::string ReadAll(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 void WriteAll(const fs::path& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
 }
@@ -106,7 +99,7 @@ class TableFileTest : public ::testing::Test {
     built_ = Build(SmallDefinition());
     path_ = (dir_.path() / "t.hzt").string();
     WriteTableFile(path_, built_.table, built_.stats, built_.encoded, kTolerance);
-    bytes_ = ReadAll(path_);
+    bytes_ = test::ReadFileBytes(path_);
   }
   // Rewrites the header through `edit`, with a valid header checksum (so the
   // reader gets past it to the field the test is about), keeping the payload.
@@ -349,7 +342,7 @@ TEST(TableCache, CorruptEntryIsRebuiltAndReplaced) {
   const TableDefinition def = SmallDefinition();
   const std::string path = cache.PathFor(def, kTolerance);
   const MsTable fresh = cache.GetOrBuild(def, kTolerance);
-  const std::string good = ReadAll(path);
+  const std::string good = test::ReadFileBytes(path);
 
   const size_t payload = PayloadOffset(good);
   std::string flipped = good;
@@ -362,7 +355,7 @@ TEST(TableCache, CorruptEntryIsRebuiltAndReplaced) {
     const MsTable rebuilt = cache.GetOrBuild(def, kTolerance, &built);
     EXPECT_TRUE(built) << "damaged entry of " << damaged.size() << " bytes";
     EXPECT_EQ(rebuilt.values(), fresh.values());
-    const std::string now = ReadAll(path);
+    const std::string now = test::ReadFileBytes(path);
     // The same payload (builds are deterministic); only the build time in the header differs.
     EXPECT_TRUE(now.substr(PayloadOffset(now)) == good.substr(payload)) << "the entry is replaced";
     EXPECT_NE(log.Text().find(path), std::string::npos) << "the warning names the file: " << log.Text();
