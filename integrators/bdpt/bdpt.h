@@ -31,8 +31,7 @@
 
 #include <vector>
 
-#include "engine/core/rng.h"
-#include "engine/scene/medium_stack.h"
+#include "integrators/common/subpath.h"
 #include "integrators/integrator.h"
 #include "integrators/registry.h"
 
@@ -49,7 +48,6 @@ class BdptIntegrator final : public Integrator {
 
   enum class Mis { kPower, kBalance, kNone };
 
-  struct Vertex;
   struct Splat {
     int pixel;
     int order;
@@ -57,37 +55,20 @@ class BdptIntegrator final : public Integrator {
   };
 
  private:
+  using Vertex = PathVertex;
   struct Subpaths;
   void TracePixel(int pixel, double x, double y, int64_t pass, Subpaths& paths, PassImage& image,
                   std::vector<Splat>& splats) const;
-  int CameraSubpath(const Ray& ray, Rng& rng, std::vector<Vertex>& path) const;
-  int LightSubpath(Rng& rng, std::vector<Vertex>& path) const;
-  int RandomWalk(Ray ray, RGB beta, double pdf_dir, MediumStack stack, TransportMode mode, Rng& rng,
-                 std::vector<Vertex>& path, int max_vertices) const;
-  double Pdf(const Vertex& v, const Vertex* prev, const Vertex& next) const;
-  double ConvertDensity(double pdf_dir, const Vertex& from, const Vertex& to) const;
-  double CameraPdfDir(const Vec3& w) const;
-  double LightOriginPdf(const Vertex& v) const;
-  RGB Scatter(const Vertex& v, const Vertex& prev, const Vec3& w_next) const;
-  // Free-flight densities over a connection segment, for the MIS weights:
-  // of reaching its light-side end from the camera side, and the reverse.
-  struct ConnectionDensities {
-    double toward_light_end = 1, toward_camera_end = 1;
-  };
-  RGB ConnectionTransmittance(const Ray& ray, MediumStack stack, bool from_medium_vertex,
-                              bool to_medium_vertex, ConnectionDensities* conn, bool from_light_side) const;
+  using ConnectionDensities = SubpathSampler::ConnectionDensities;
   double MisWeight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s,
                    int t, const ConnectionDensities& conn) const;
   double Weight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s, int t,
                 const ConnectionDensities& conn) const;
 
   int max_depth_;
-  int rr_depth_;
   int only_s_, only_t_;  // -1: every strategy
   Mis mis_;
-  double light_select_pdf_;
-  std::vector<MediumStack> light_stacks_;
-  MediumStack camera_stack_;
+  SubpathSampler sampler_;
 };
 
 }  // namespace haze
