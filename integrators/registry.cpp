@@ -257,6 +257,11 @@ std::string DescribeIntegrators() {
     os << e.name << ": " << e.summary << "\n  stages:";
     for (const auto& s : e.stages) os << " " << s;
     os << (e.uses_ms_tables ? "  (uses multiple-scattering tables)" : "") << "\n";
+    if (!e.extra_layers.empty()) {
+      os << "  extra layers:";
+      for (const auto& l : e.extra_layers) os << " " << l;
+      os << "\n";
+    }
     for (const auto& p : e.params)
       os << "  " << p.name << " = " << p.default_value << "  (" << RangeText(p) << ")  " << p.doc << "\n";
   }

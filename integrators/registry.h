@@ -52,6 +52,9 @@ struct IntegratorEntry {
   bool uses_ms_tables = false;
   bool uses_point_tables = true;  // with uses_ms_tables: false if only segment tables are read
   bool measures_flux = false;     // can splat into a flux-meter camera (light tracers)
+  // Debug layers it writes (FilmLayout extras, e.g. one estimator's share
+  // after MIS); k-th name = extra index k of PassImage::AddContribution.
+  std::vector<std::string> extra_layers;
   IntegratorFactory factory;
 };
 

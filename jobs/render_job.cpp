@@ -178,8 +178,8 @@ RenderResult RunRender(const RenderRequest& req) {
 
   RenderSettings settings;
   settings.seed = req.seed;
-  settings.layout =
-      FilmLayout(scene->camera.width, scene->camera.height, req.order_layers, entry.uses_ms_tables);
+  settings.layout = FilmLayout(scene->camera.width, scene->camera.height, req.order_layers,
+                               entry.uses_ms_tables, entry.extra_layers);
   settings.min_order = params.Int("min_order");
   settings.max_order = params.Int("max_order");
 

@@ -2,22 +2,67 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <stdexcept>
+#include <utility>
 
 namespace haze {
 
-FilmLayout::FilmLayout(int width, int height, int order_buckets, bool ms_layer)
-    : width_(width), height_(height), order_buckets_(order_buckets), ms_layer_(ms_layer) {
+namespace {
+
+// An extra layer's name becomes EXR channels "<name>.R/G/B" and a key of
+// metrics and reports: it must not pass for a fixed layer of any layout
+// ("order.*" whatever the bucket count), nor need quoting anywhere.
+void CheckExtraLayerName(const std::string& name) {
+  if (name.empty()) throw std::invalid_argument("film extra layer name is empty");
+  for (const char c : name)
+    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' || c == '_'))
+      throw std::invalid_argument("film extra layer \"" + name +
+                                  "\": only a-z, 0-9, '.' and '_' are allowed");
+  if (name == "color" || name == "ms" || name == "variance" || name.rfind("order.", 0) == 0)
+    throw std::invalid_argument("film extra layer \"" + name +
+                                "\" is reserved (color, ms, variance and order.* are fixed layers)");
+}
+
+}  // namespace
+
+FilmLayout::FilmLayout(int width, int height, int order_buckets, bool ms_layer,
+                       std::vector<std::string> extra_layers)
+    : width_(width),
+      height_(height),
+      order_buckets_(order_buckets),
+      ms_layer_(ms_layer),
+      extra_layers_(std::move(extra_layers)) {
   if (width <= 0 || height <= 0) throw std::invalid_argument("film size must be positive");
   if (order_buckets < 1) throw std::invalid_argument("order_buckets must be >= 1");
+  std::set<std::string> seen;
+  for (const std::string& name : extra_layers_) {
+    CheckExtraLayerName(name);
+    if (!seen.insert(name).second)
+      throw std::invalid_argument("film extra layer \"" + name + "\" is listed twice");
+  }
 }
 
 std::string FilmLayout::LayerName(int layer) const {
+  if (layer < 0 || layer >= num_layers())
+    throw std::out_of_range("film layer " + std::to_string(layer) + " of " + std::to_string(num_layers()));
   if (layer == kColorLayer) return "color";
   if (layer == MsLayer()) return "ms";
+  if (layer >= ExtraLayer(0)) return extra_layers_[size_t(layer - ExtraLayer(0))];
   const int order = layer - 1;
   if (order < order_buckets_) return "order." + std::to_string(order);
   return "order." + std::to_string(order_buckets_) + "plus";
+}
+
+std::string FilmLayout::Describe() const {
+  std::string s = std::to_string(width_) + "x" + std::to_string(height_) + ", " +
+                  std::to_string(order_buckets_) + " order buckets" + (ms_layer_ ? ", ms" : "");
+  if (!extra_layers_.empty()) {
+    s += ", extras [";
+    for (size_t k = 0; k < extra_layers_.size(); ++k) s += (k ? ", " : "") + extra_layers_[k];
+    s += "]";
+  }
+  return s;
 }
 
 PassImage::PassImage(const FilmLayout& layout)
@@ -98,9 +143,9 @@ Film Film::Closed() const {
 }
 
 void Film::Merge(const Film& other) {
-  if (other.layout_.num_layers() != layout_.num_layers() ||
-      other.layout_.num_pixels() != layout_.num_pixels())
-    throw std::invalid_argument("cannot merge films of different layouts");
+  if (!(other.layout_ == layout_))
+    throw std::invalid_argument("cannot merge films of different layouts: " + layout_.Describe() + " and " +
+                                other.layout_.Describe());
   CloseBlock();
   sum_.Merge(other.sum_);
   sum_sq_.Merge(other.sum_sq_);
@@ -128,10 +173,8 @@ Film Film::FromState(const FilmLayout& layout, int64_t passes, int64_t discarded
 
 bool Film::SameState(const Film& other) const {
   const Film a = Closed(), b = other.Closed();
-  return layout_.width() == other.layout_.width() && layout_.height() == other.layout_.height() &&
-         layout_.order_buckets() == other.layout_.order_buckets() &&
-         layout_.has_ms_layer() == other.layout_.has_ms_layer() && passes_ == other.passes_ &&
-         discarded_ == other.discarded_ && a.sum_ == b.sum_ && a.sum_sq_ == b.sum_sq_;
+  return layout_ == other.layout_ && passes_ == other.passes_ && discarded_ == other.discarded_ &&
+         a.sum_ == b.sum_ && a.sum_sq_ == b.sum_sq_;
 }
 
 RGB Film::Mean(int layer, int pixel) const {

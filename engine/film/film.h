@@ -13,10 +13,14 @@
 // of that pass's light paths, or both), so the variance of the mean follows
 // from passes alone and works the same for gathering and splatting methods.
 //
-// Layers: "color", then "order.0" ... "order.<N-1>" and "order.<N>plus" —
-// contributions split by the number of volume scattering events on the path —
-// and, for integrators that use multiple-scattering tables, "ms": the table
-// part, which mixes all orders >= m and so belongs to no order layer.
+// Layers, in this order: "color"; "order.0" ... "order.<N-1>" and
+// "order.<N>plus" — contributions split by the number of volume scattering
+// events on the path; for integrators that use multiple-scattering tables,
+// "ms": the table part, which mixes all orders >= m and so belongs to no
+// order layer; then the integrator's extra layers (IntegratorEntry::
+// extra_layers, e.g. "upbp.bpt"): named debug views such as one estimator's
+// share after MIS. The order layers and "ms" partition color; the extras
+// overlap them and are left out of any such sum.
 #pragma once
 
 #include <cstdint>
@@ -29,29 +33,44 @@
 
 namespace haze {
 
-/// Layer indices: kColorLayer, then one per scattering order bucket.
+/// Layer indices: kColorLayer, then one per scattering order bucket, "ms", extras.
 inline constexpr int kColorLayer = 0;
 
 class FilmLayout {
  public:
   FilmLayout() = default;
-  FilmLayout(int width, int height, int order_buckets, bool ms_layer = false);
+  /// Throws std::invalid_argument for a bad size or bucket count, or an extra
+  /// layer name that is empty, not [a-z0-9._]+, repeated, or one of "color",
+  /// "ms", "variance", "order.*" (names of the fixed layers of any layout).
+  FilmLayout(int width, int height, int order_buckets, bool ms_layer = false,
+             std::vector<std::string> extra_layers = {});
 
   int width() const { return width_; }
   int height() const { return height_; }
   int num_pixels() const { return width_ * height_; }
   /// N: orders 0..N-1 get their own layer, orders >= N share "order.Nplus".
   int order_buckets() const { return order_buckets_; }
-  int num_layers() const { return 2 + order_buckets_ + (ms_layer_ ? 1 : 0); }
+  int num_layers() const { return ExtraLayer(0) + num_extra_layers(); }
   int OrderLayer(int order) const { return 1 + (order < order_buckets_ ? order : order_buckets_); }
   /// The "ms" layer after the order layers, or -1 without one.
   bool has_ms_layer() const { return ms_layer_; }
   int MsLayer() const { return ms_layer_ ? 2 + order_buckets_ : -1; }
+  /// Extra layers come last: layers [0, num_layers() - num_extra_layers())
+  /// are color and the parts that sum to it.
+  int num_extra_layers() const { return int(extra_layers_.size()); }
+  int ExtraLayer(int k) const { return 2 + order_buckets_ + (ms_layer_ ? 1 : 0) + k; }
+  const std::vector<std::string>& extra_layers() const { return extra_layers_; }
+  /// Throws std::out_of_range outside [0, num_layers()).
   std::string LayerName(int layer) const;
+  /// "16x12, 3 order buckets, ms, extras [a, b]": for error messages.
+  std::string Describe() const;
+
+  bool operator==(const FilmLayout&) const = default;
 
  private:
   int width_ = 0, height_ = 0, order_buckets_ = 3;
   bool ms_layer_ = false;
+  std::vector<std::string> extra_layers_;
 };
 
 /// One pass's per-pixel estimates for every layer (float: values, not sums).
@@ -64,23 +83,30 @@ class PassImage {
   /// (to its order layer and to color). A NaN or infinite contribution is
   /// not added but counted (per pixel, so tiles stay race-free): the job
   /// reports how many it discarded, never silently.
-  void AddContribution(int pixel, int order, const RGB& value) {
+  void AddContribution(int pixel, int order, const RGB& value) { AddContribution(pixel, order, value, -1); }
+  /// As above, and also to extra layer k = `extra` (< num_extra_layers();
+  /// < 0: none). A non-finite value is counted once, added nowhere.
+  void AddContribution(int pixel, int order, const RGB& value, int extra) {
     if (!value.IsFinite()) {
       ++discarded_[size_t(pixel)];
       return;
     }
     Add(pixel, kColorLayer, value);
     Add(pixel, layout_.OrderLayer(order), value);
+    if (extra >= 0) Add(pixel, layout_.ExtraLayer(extra), value);
   }
   /// Adds a multiple-scattering table contribution (to "ms" and color;
   /// the layout must have the ms layer). Non-finite values as above.
-  void AddTableContribution(int pixel, const RGB& value) {
+  void AddTableContribution(int pixel, const RGB& value) { AddTableContribution(pixel, value, -1); }
+  /// As above, and also to extra layer k = `extra` (< 0: none).
+  void AddTableContribution(int pixel, const RGB& value, int extra) {
     if (!value.IsFinite()) {
       ++discarded_[size_t(pixel)];
       return;
     }
     Add(pixel, kColorLayer, value);
     Add(pixel, layout_.MsLayer(), value);
+    if (extra >= 0) Add(pixel, layout_.ExtraLayer(extra), value);
   }
   /// Non-finite contributions discarded in this pass.
   int64_t Discarded() const;
@@ -115,6 +141,7 @@ class Film {
   /// Adds another film's passes (shard merge): the result reads bitwise as
   /// the film that accumulated both sets of passes itself. Closes the open
   /// blocks of both, so add no further pass of those blocks afterwards.
+  /// Throws std::invalid_argument when the layouts differ (extras included).
   void Merge(const Film& other);
 
   /// The exact state with the open block entered, for film files (film_file.h).
@@ -135,7 +162,8 @@ class Film {
   /// Estimated variance of the pixel mean (sample variance over passes / passes).
   RGB VarianceOfMean(int layer, int pixel) const;
 
-  /// Image layers for output: every layer's mean, plus "variance" (of the color mean).
+  /// Image layers for output: every layer's mean (extras included, by name),
+  /// plus "variance" (of the color mean).
   std::vector<ImageLayer> ToImageLayers() const;
   ImageLayer MeanLayer(int layer) const;
 

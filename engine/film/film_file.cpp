@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -86,6 +87,23 @@ Header ReadHeader(std::ifstream& in, const fs::path& path) {
   return h;
 }
 
+// The layout's "extra_layers": absent in files older than extra layers (none).
+std::vector<std::string> ExtraLayers(const json& layout) {
+  if (!layout.contains("extra_layers")) return {};
+  const json& e = layout.at("extra_layers");
+  const std::string what = "layout \"extra_layers\": ";
+  if (!e.is_array()) throw std::invalid_argument(what + "expected an array of names, got " + e.type_name());
+  // Each extra layer sizes the payload like an order bucket: the same bound.
+  if (e.size() > 64) throw std::invalid_argument(what + std::to_string(e.size()) + " names, at most 64");
+  std::vector<std::string> names;
+  for (const json& name : e) {
+    if (!name.is_string())
+      throw std::invalid_argument(what + "expected names (strings), got " + name.type_name());
+    names.push_back(name.get<std::string>());
+  }
+  return names;
+}
+
 }  // namespace
 
 void WriteFilmFile(const fs::path& path, const Film& open_film, const json& meta) {
@@ -108,7 +126,8 @@ void WriteFilmFile(const fs::path& path, const Film& open_film, const json& meta
                   {{"width", l.width()},
                    {"height", l.height()},
                    {"order_buckets", l.order_buckets()},
-                   {"ms_layer", l.has_ms_layer()}}},
+                   {"ms_layer", l.has_ms_layer()},
+                   {"extra_layers", l.extra_layers()}}},
                  {"passes", film.passes()},
                  {"discarded", film.discarded()},
                  {"meta", meta.is_null() ? json::object() : meta},
@@ -147,8 +166,13 @@ FilmFile ReadFilmFile(const fs::path& path) {
     // Bounds before anything is sized from them (the payload check follows).
     if (width < 1 || height < 1 || width > 1 << 16 || height > 1 << 16 || buckets < 1 || buckets > 64)
       Fail(path, "layout out of range: " + l.dump());
-    layout = FilmLayout(l.at("width").get<int>(), l.at("height").get<int>(), l.at("order_buckets").get<int>(),
-                        l.at("ms_layer").get<bool>());
+    const bool ms = l.at("ms_layer").get<bool>();
+    const std::vector<std::string> extras = ExtraLayers(l);
+    try {
+      layout = FilmLayout(width, height, buckets, ms, extras);
+    } catch (const std::invalid_argument& e) {  // the size is checked above: a bad name
+      throw std::invalid_argument(std::string("layout \"extra_layers\": ") + e.what());
+    }
     passes = h.j.at("passes").get<int64_t>();
     discarded = h.j.at("discarded").get<int64_t>();
     const json& p = h.j.at("payload");

@@ -7,9 +7,11 @@
 //   zstd frame: the payload
 //
 // Header: format version, haze version, layout (width, height, order
-// buckets, ms layer), passes, discarded contributions, the caller's `meta`
-// object (shards: job id, pass range, times), payload sizes with an XXH64 of
-// the compressed and of the raw bytes, and an XXH64 of the header itself.
+// buckets, ms layer, "extra_layers": the extra layers' names; a file without
+// that key, from before extra layers, has none), passes, discarded
+// contributions, the caller's `meta` object (shards: job id, pass range,
+// times), payload sizes with an XXH64 of the compressed and of the raw
+// bytes, and an XXH64 of the header itself.
 // Payload (little-endian): for the sums, then for the sums of squares, the
 // top bin of every accumulator (int32) followed by its bins (int64). Every
 // check runs before a film is returned: a corrupt or truncated file is an

@@ -17,7 +17,8 @@ TEST(OrderLayers, SumToColor) {
   const FilmLayout& layout = r.film.layout();
   for (int p = 0; p < layout.num_pixels(); ++p) {
     RGB sum;
-    for (int l = 1; l < layout.num_layers(); ++l) sum += r.film.Mean(l, p);
+    // The extra layers overlap the others: not part of the sum.
+    for (int l = 1; l < layout.num_layers() - layout.num_extra_layers(); ++l) sum += r.film.Mean(l, p);
     const RGB color = r.film.Mean(kColorLayer, p);
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(sum[c], color[c], 1e-5 * (1 + color[c])) << "pixel " << p;
   }

@@ -37,7 +37,8 @@ inline Rendered Render(const std::string& scene_json, const std::string& integra
   const IntegratorParams p = ResolveParams(entry, params);
   RenderSettings settings;
   settings.seed = seed;
-  settings.layout = FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers);
+  settings.layout =
+      FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers, false, entry.extra_layers);
   settings.min_order = p.Int("min_order");
   settings.max_order = p.Int("max_order");
   auto integ = entry.factory(*r.scene, settings, p);
@@ -81,8 +82,8 @@ inline MsRendered RenderMs(const std::string& scene_json, const std::string& int
   const IntegratorParams p = ResolveParams(entry, params);
   RenderSettings settings;
   settings.seed = seed;
-  settings.layout =
-      FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers, entry.uses_ms_tables);
+  settings.layout = FilmLayout(r.scene->camera.width, r.scene->camera.height, order_layers,
+                               entry.uses_ms_tables, entry.extra_layers);
   settings.min_order = p.Int("min_order");
   settings.max_order = p.Int("max_order");
   if (entry.uses_ms_tables) {
