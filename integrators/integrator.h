@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <memory>
 
+#include <nlohmann/json.hpp>
+
 #include "engine/film/film.h"
 #include "engine/scene/scene.h"
 
@@ -56,6 +58,9 @@ class Integrator {
   virtual void RenderTile(const Tile& tile, int64_t pass, const PassState* state, PassImage& image) const = 0;
   /// Serial, after all tiles of the pass; passes arrive in any order here.
   virtual void FinishPass(int64_t pass, PassState* state, PassImage& image) const {}
+  /// What the integrator measured over the passes so far (upbp: the peak
+  /// memory of a pass), for the sidecar's "integrator_stats"; null: nothing.
+  virtual nlohmann::json Stats() const { return nullptr; }
 
   const Scene& scene() const { return scene_; }
   const RenderSettings& settings() const { return settings_; }

@@ -5,6 +5,7 @@
 
 #include "integrators/bdpt/bdpt.h"
 #include "integrators/lighttrace/lighttrace.h"
+#include "integrators/upbp/upbp.h"
 #include "integrators/volpath/volpath.h"
 #include "integrators/vrl/vrl.h"
 
@@ -118,6 +119,21 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
         if (!r.tables)
           throw std::invalid_argument("vrl_ms needs the multiple-scattering tables (tables stage)");
         return std::unique_ptr<Integrator>(new VrlIntegrator(s, r, p, /*tables=*/true));
+      };
+      t.push_back(std::move(e));
+    }
+    {
+      IntegratorEntry e;
+      e.name = "upbp";
+      e.summary =
+          "unified points, beams and paths (Krivanek et al. 2014): BPT, surface photons, PP3D, PB2D, BB1D "
+          "under "
+          "one extended MIS";
+      e.params = UpbpIntegrator::Params();
+      e.stages = {"light_pass", "gather", "finish_pass"};
+      e.extra_layers = UpbpIntegrator::DebugLayers();
+      e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
+        return std::unique_ptr<Integrator>(new UpbpIntegrator(s, r, p));
       };
       t.push_back(std::move(e));
     }

@@ -75,7 +75,7 @@ nlohmann::json TablesJson(const TableSet& tables) {
 
 nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const IntegratorParams& params,
                            const Film& film, const PipelineStats& stats, int threads, bool final_output,
-                           const TableSet* tables) {
+                           const TableSet* tables, const Integrator& integrator) {
   const std::string params_text = params.ToJson().dump();
   nlohmann::json j;
   j["version"] = kVersion;
@@ -103,6 +103,8 @@ nlohmann::json MakeSidecar(const RenderRequest& req, const Scene& scene, const I
   j["checkpoint_seconds"] = stats.checkpoint_seconds;
   j["table_seconds"] = tables ? tables->seconds() : 0.0;
   if (tables) j["tables"] = TablesJson(*tables);
+  if (nlohmann::json integrator_stats = integrator.Stats(); !integrator_stats.is_null())
+    j["integrator_stats"] = std::move(integrator_stats);
   for (auto it = req.sidecar_extra.begin(); it != req.sidecar_extra.end(); ++it) j[it.key()] = it.value();
   j["threads"] = threads;
   j["discarded_samples"] = film.discarded();  // NaN/Inf contributions left out of the image
@@ -227,7 +229,7 @@ RenderResult RunRender(const RenderRequest& req) {
     if (req.measure) {
       measured.push_back(req.measure(f, s, false));
     } else {
-      WriteOutputs(req, f, MakeSidecar(req, *scene, params, f, s, threads, false, tables.get()));
+      WriteOutputs(req, f, MakeSidecar(req, *scene, params, f, s, threads, false, tables.get(), *integrator));
     }
     spdlog::debug("checkpoint at {} passes", s.passes);
   };
@@ -241,8 +243,8 @@ RenderResult RunRender(const RenderRequest& req) {
     spdlog::warn("{} non-finite (NaN/Inf) contributions were discarded; the sidecar records the count",
                  film.discarded());
 
-  result.sidecar =
-      MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled, tables.get());
+  result.sidecar = MakeSidecar(req, *scene, params, film, result.stats, threads, !result.stats.cancelled,
+                               tables.get(), *integrator);
   if (req.measure) {
     result.sidecar["checkpoints"] = measured;
     result.sidecar["final"] = req.measure(film, result.stats, true);

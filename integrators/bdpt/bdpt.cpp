@@ -239,33 +239,10 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
       } else if (s == 1) {
         // Next-event estimation from the camera vertex.
         const Vertex& pt = cam[size_t(t - 1)];
-        if (pt.delta || scene_.lights.empty()) continue;
-        const int li = int(rng.UniformInt(uint32_t(scene_.lights.size())));
-        const Light& light = scene_.lights[size_t(li)];
-        LightSample ls;
-        if (!SampleLight(light, scene_.shapes, pt.p, {rng.Uniform(), rng.Uniform()}, &ls)) continue;
-        const RGB f = sampler_.Scatter(pt, cam[size_t(t - 2)], ls.wi) *
-                      (pt.oriented() ? std::abs(Dot(ls.wi, pt.n)) : 1.0);
-        if (f.IsBlack()) continue;
-        const Vec3 origin = pt.oriented() ? OffsetRayOrigin(pt.p, pt.n, ls.wi) : pt.p;
-        const Ray shadow =
-            ls.delta ? Ray{origin, ls.wi, ls.distance} : ShadowRayBetween(pt.p, pt.n, ls.p, ls.n);
-        const RGB tr = sampler_.ConnectionTransmittance(shadow, pt.stack, pt.type == Vertex::Type::kMedium,
-                                                        false, &conn, false);
-        if (tr.IsBlack()) continue;
-        value = pt.beta * f * tr * ls.radiance / (ls.pdf * sampler_.light_select_pdf());
+        if (pt.delta) continue;
+        value = sampler_.NextEvent(pt, cam[size_t(t - 2)], rng, &sampled, &conn);
+        if (value.IsBlack()) continue;
         order = pt.order;
-        sampled.type = Vertex::Type::kLight;
-        sampled.p = ls.p;
-        sampled.light = li;
-        sampled.delta_light = light.IsDelta();
-        if (light.type == LightType::kArea) {
-          const Shape& shape = scene_.shapes[size_t(light.shape)];
-          sampled.n = shape.emit_front ? ls.n : -ls.n;
-          sampled.pdf_fwd = sampler_.light_select_pdf() / light.area;
-        } else {
-          sampled.pdf_fwd = sampler_.light_select_pdf();
-        }
       } else {
         // Connect a light vertex and a camera vertex.
         const Vertex& qs = lig[size_t(s - 1)];

@@ -254,6 +254,33 @@ int SubpathSampler::LightSubpath(Rng& rng, std::vector<PathVertex>& path,
                     TransportMode::kImportance, rng, path, options_.max_depth + 1, pieces);
 }
 
+RGB SubpathSampler::NextEvent(const PathVertex& pt, const PathVertex& pt_minus, Rng& rng, PathVertex* sampled,
+                              ConnectionDensities* conn) const {
+  if (scene_.lights.empty()) return RGB(0);
+  const int li = int(rng.UniformInt(uint32_t(scene_.lights.size())));
+  const Light& light = scene_.lights[size_t(li)];
+  LightSample ls;
+  if (!SampleLight(light, scene_.shapes, pt.p, {rng.Uniform(), rng.Uniform()}, &ls)) return RGB(0);
+  const RGB f = Scatter(pt, pt_minus, ls.wi) * (pt.oriented() ? std::abs(Dot(ls.wi, pt.n)) : 1.0);
+  if (f.IsBlack()) return RGB(0);
+  const Vec3 origin = pt.oriented() ? OffsetRayOrigin(pt.p, pt.n, ls.wi) : pt.p;
+  const Ray shadow = ls.delta ? Ray{origin, ls.wi, ls.distance} : ShadowRayBetween(pt.p, pt.n, ls.p, ls.n);
+  const RGB tr = ConnectionTransmittance(shadow, pt.stack, pt.is_medium(), false, conn, false);
+  if (tr.IsBlack()) return RGB(0);
+  sampled->type = PathVertex::Type::kLight;
+  sampled->p = ls.p;
+  sampled->light = li;
+  sampled->delta_light = light.IsDelta();
+  if (light.type == LightType::kArea) {
+    const Shape& shape = scene_.shapes[size_t(light.shape)];
+    sampled->n = shape.emit_front ? ls.n : -ls.n;
+    sampled->pdf_fwd = light_select_pdf_ / light.area;
+  } else {
+    sampled->pdf_fwd = light_select_pdf_;
+  }
+  return pt.beta * f * tr * ls.radiance / (ls.pdf * light_select_pdf_);
+}
+
 RGB SubpathSampler::ConnectionTransmittance(const Ray& ray, MediumStack stack, bool from_medium_vertex,
                                             bool to_medium_vertex, ConnectionDensities* conn,
                                             bool from_light_side) const {

@@ -167,6 +167,14 @@ class SubpathSampler {
   RGB ConnectionTransmittance(const Ray& ray, MediumStack stack, bool from_medium_vertex,
                               bool to_medium_vertex, ConnectionDensities* conn, bool from_light_side) const;
 
+  /// Next-event estimation from camera vertex pt (reached from pt_minus):
+  /// samples a light and returns pt.beta f tr Le / pdf (black when it sends
+  /// nothing or is occluded), the sampled light vertex for the MIS weight
+  /// (its pdf_fwd the light subpath's origin density) and the connection's
+  /// densities.
+  RGB NextEvent(const PathVertex& pt, const PathVertex& pt_minus, Rng& rng, PathVertex* sampled,
+                ConnectionDensities* conn) const;
+
   double light_select_pdf() const { return light_select_pdf_; }
   const MediumStack& camera_stack() const { return camera_stack_; }
   const Options& options() const { return options_; }

@@ -19,28 +19,6 @@ void ExpectAllLayersAgree(const Rendered& a, const Rendered& b, const std::strin
     ExpectLayersAgree(a.film, l, b.film, l, what + " " + layout.LayerName(l), block);
 }
 
-// A scattering sphere behind a smooth IOR-1.5 boundary on a diffuse floor,
-// under an area light: volpath can render it (by sampling through the
-// glass), so it checks bdpt's radiance/importance handling at refraction.
-std::string GlassScene(const std::string& light_json, const std::string& extra_shapes = "") {
-  return R"({
-    "description": "milk behind glass",
-    "camera": {"eye": [0, 1.0, 3], "target": [0, 0.45, 0], "fov": 35, "resolution": [16, 16]},
-    "media": [{"name": "milk", "sigma_a": [0.02, 0.04, 0.08], "sigma_s": [3, 3.5, 4], "g": 0.5}],
-    "materials": [{"name": "glass", "type": "dielectric", "ior": 1.5},
-                  {"name": "floor", "type": "diffuse", "reflectance": 0.5},
-                  {"name": "lamp", "type": "diffuse", "reflectance": 0}],
-    "shapes": [{"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "glass", "medium": "milk"},
-               {"type": "rectangle", "center": [0, 0, 0], "u": [0, 0, 6], "v": [6, 0, 0], "material": "floor"})" +
-         extra_shapes + R"(],
-    "lights": [)" +
-         light_json + R"(]
-  })";
-}
-
-const char* kLamp = R"(,
-  {"type": "rectangle", "center": [0, 2.5, 0], "u": [2, 0, 0], "v": [0, 0, 2], "material": "lamp", "emission": 4})";
-
 TEST(Bdpt, AgreesWithVolPathUnderAnAreaLight) {
   const std::map<std::string, std::string> depth{{"max_depth", "24"}};
   const Rendered bd = Render(kAreaLitCube, "bdpt", 256, depth, 41);

@@ -1,0 +1,381 @@
+// upbp's estimates: bidirectional connections, light tracing and the
+// merging estimators, each weighted by the extended MIS over the full path
+// it found (assembled here from the two subpaths and the junction's own
+// densities; upbp_mis.h defines the techniques).
+#include <algorithm>
+#include <cmath>
+
+#include "integrators/upbp/upbp.h"
+
+namespace haze {
+
+namespace {
+using upbp::MisVertex;
+
+// Copies light[0..nl) and camera[nc-1..0] into the MIS path, `gap` slots
+// between them for a merged vertex the caller fills.
+void AssemblePath(const PathVertex* light, int nl, const PathVertex* camera, int nc, int gap,
+                  std::vector<MisVertex>& mis, std::vector<Vec3>& pos) {
+  const int n = nl + gap + nc;
+  mis.assign(size_t(n), MisVertex{});
+  pos.resize(size_t(n));
+  // A light vertex's forward densities are the light side's; a camera vertex's the camera side's.
+  auto put = [&](const PathVertex& v, size_t j, bool light_side) {
+    MisVertex& m = mis[j];
+    m.pl = light_side ? v.pdf_fwd : v.pdf_rev;
+    m.pc = light_side ? v.pdf_rev : v.pdf_fwd;
+    m.l_beam = light_side ? v.beam_ratio_fwd : v.beam_ratio_rev;
+    m.c_beam = light_side ? v.beam_ratio_rev : v.beam_ratio_fwd;
+    m.medium = v.is_medium();
+    m.specular = v.delta;
+    m.delta_light = j == 0 && v.delta_light;
+    pos[j] = v.p;
+  };
+  for (int j = 0; j < nl; ++j) put(light[j], size_t(j), true);
+  for (int k = 0; k < nc; ++k) put(camera[k], size_t(n - 1 - k), false);
+}
+
+// Flight densities at distance t along a piece: forward (an event there),
+// and back to the piece's start vertex, with their beam ratios.
+struct PieceFlight {
+  RGB tr;
+  double event = 0, pass = 0;
+  double fwd = 0, fwd_beam_ratio = 0, rev = 0, rev_beam_ratio = 0;
+};
+PieceFlight AtDistance(const WalkPiece& w, const Medium& m, double t, bool short_fwd, bool short_rev) {
+  PieceFlight f;
+  f.tr = m.Transmittance(t);
+  f.event = FreeFlightDensity(m, f.tr, true);
+  f.pass = FreeFlightDensity(m, f.tr, false);
+  f.fwd = w.pass_before * f.event;
+  f.fwd_beam_ratio = f.event > 0 ? (short_fwd ? f.pass : 1.0) / f.event : 0;
+  if (w.first) {
+    f.rev = w.start_medium ? f.event : f.pass;
+    f.rev_beam_ratio = w.start_medium && f.event > 0 ? (short_rev ? f.pass : 1.0) / f.event : 0;
+  } else {
+    f.rev = f.pass * w.rev_before;
+    f.rev_beam_ratio = w.start_beam_ratio;
+  }
+  return f;
+}
+
+RGB SafeDivide(const RGB& a, const RGB& b) {
+  return RGB(b.r > 0 ? a.r / b.r : 0, b.g > 0 ? a.g / b.g : 0, b.b > 0 ? a.b / b.b : 0);
+}
+
+double SinBetween(const Vec3& a, const Vec3& b) { return Length(Cross(a, b)); }
+}  // namespace
+
+double UpbpIntegrator::Weight(MisScratch& m, upbp::Technique t, const upbp::MisSettings& settings) const {
+  // sin theta between the light-side and camera-side directions at every medium vertex (BB1D's Jacobian).
+  const int n = int(m.mis.size());
+  for (int j = 1; j + 1 < n; ++j) {
+    if (!m.mis[size_t(j)].medium) continue;
+    const Vec3 a = m.pos[size_t(j)] - m.pos[size_t(j - 1)], b = m.pos[size_t(j)] - m.pos[size_t(j + 1)];
+    const double la = Length(a), lb = Length(b);
+    m.mis[size_t(j)].sin_theta = la > 0 && lb > 0 ? SinBetween(a / la, b / lb) : 0;
+  }
+  return upbp::MisWeight(m.mis.data(), n, t, settings);
+}
+
+void UpbpIntegrator::RenderTile(const Tile& tile, int64_t pass, const PassState* state,
+                                PassImage& image) const {
+  const auto& s = *static_cast<const UpbpPassState*>(state);
+  CameraScratch scratch;
+  scratch.camera.reserve(size_t(max_depth_ + 2));
+  const int width = settings_.layout.width();
+  for (int y = tile.y0; y < tile.y1; ++y)
+    for (int x = tile.x0; x < tile.x1; ++x) TracePixel(y * width + x, x, y, pass, s, scratch, image);
+}
+
+void UpbpIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, const UpbpPassState& s,
+                                CameraScratch& scratch, PassImage& image) const {
+  Rng rng(settings_.seed, uint64_t(pass), uint64_t(pixel));
+  const Ray ray = scene_.camera.GenerateRay(x + rng.Uniform(), y + rng.Uniform());
+  scratch.pieces.clear();
+  const bool beams = estimators_ & (upbp::kPb2d | upbp::kBb1d);
+  sampler_.CameraSubpath(ray, rng, scratch.camera, beams ? &scratch.pieces : nullptr);
+  if (estimators_ & upbp::kBpt) Connect(pixel, s, uint32_t(pixel % light_paths_), scratch, rng, image);
+  if (estimators_ & (upbp::kSurf | upbp::kPp3d)) MergePoints(pixel, s, scratch, image);
+  if (beams) MergeQueryBeams(pixel, s, scratch, image);
+}
+
+void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_path, CameraScratch& scratch,
+                             Rng& rng, PassImage& image) const {
+  const std::vector<Vertex>& cam = scratch.camera;
+  int num_light = 0;
+  const Vertex* lig = LightPath(s, light_path, &num_light);
+  const int num_camera = int(cam.size());
+  MisScratch& m = scratch.mis;
+  for (int t = 2; t <= num_camera; ++t) {
+    const Vertex& pt = cam[size_t(t - 1)];
+    const Vertex& pt_minus = cam[size_t(t - 2)];
+    for (int s_count = 0; s_count <= num_light; ++s_count) {
+      if (s_count + t - 2 > max_depth_) break;
+      if (s_count == 0) {
+        // The camera subpath reached an emitter.
+        if (pt.type != Vertex::Type::kSurface) continue;
+        const Shape& shape = scene_.shapes[size_t(pt.shape)];
+        if (shape.emission.IsBlack() || !OrderInRange(pt.order)) continue;
+        const RGB value = pt.beta * AreaLightEmitted(shape, pt.n, Normalize(pt_minus.p - pt.p));
+        if (value.IsBlack()) continue;
+        AssemblePath(nullptr, 0, cam.data(), t, 0, m.mis, m.pos);
+        m.mis[0].pl = sampler_.LightOriginPdf(pt);
+        m.mis[1].pl = SubpathSampler::ConvertDensity(
+                          sampler_.EmissionPdfDir(pt, Normalize(pt_minus.p - pt.p)), pt, pt_minus) *
+                      pt_minus.flight_rev;
+        Add(image, pixel, pt.order, value * Weight(m, {upbp::kBpt, 0}, s.mis), upbp::kBpt);
+        continue;
+      }
+      if (pt.delta) break;
+      SubpathSampler::ConnectionDensities conn;
+      RGB value;
+      Vertex sampled;
+      const Vertex* qs = nullptr;
+      const Vertex* qs_minus = nullptr;
+      int order = 0;
+      if (s_count == 1) {
+        // Next-event estimation from the camera vertex.
+        if (!OrderInRange(pt.order)) continue;
+        value = sampler_.NextEvent(pt, pt_minus, rng, &sampled, &conn);
+        order = pt.order;
+        qs = &sampled;
+      } else {
+        qs = &lig[s_count - 1];
+        qs_minus = &lig[s_count - 2];
+        if (qs->delta) continue;
+        const Vec3 d = pt.p - qs->p;
+        const double dist = Length(d);
+        if (dist == 0) continue;
+        const Vec3 w = d / dist;  // from the light side toward the camera side
+        order = qs->order + pt.order;
+        if (!OrderInRange(order)) continue;
+        const RGB fl = sampler_.Scatter(*qs, *qs_minus, w) * (qs->oriented() ? std::abs(Dot(w, qs->n)) : 1.0);
+        const RGB fc = sampler_.Scatter(pt, pt_minus, -w) * (pt.oriented() ? std::abs(Dot(w, pt.n)) : 1.0);
+        if (fl.IsBlack() || fc.IsBlack()) continue;
+        const Ray shadow = ShadowRayBetween(qs->p, qs->n, pt.p, pt.n);
+        const RGB tr =
+            sampler_.ConnectionTransmittance(shadow, qs->stack, qs->is_medium(), pt.is_medium(), &conn, true);
+        if (tr.IsBlack()) continue;
+        value = qs->beta * fl * tr * fc * pt.beta / (dist * dist);
+      }
+      if (value.IsBlack()) continue;
+      // The full path: lig[0..s) (or the sampled light vertex), then cam[t-1..0].
+      const int sc = s_count;
+      AssemblePath(sc == 1 ? &sampled : lig, sc, cam.data(), t, 0, m.mis, m.pos);
+      MisVertex& x_pt = m.mis[size_t(sc)];
+      MisVertex& x_ptm = m.mis[size_t(sc + 1)];
+      MisVertex& x_qs = m.mis[size_t(sc - 1)];
+      x_pt.pl = sampler_.Pdf(*qs, qs_minus, pt) * conn.toward_camera_end;
+      x_pt.l_beam = conn.beam_ratio_camera_end;
+      x_ptm.pl = sampler_.Pdf(pt, qs, pt_minus) * pt_minus.flight_rev;
+      x_qs.pc = sampler_.Pdf(pt, &pt_minus, *qs) * conn.toward_light_end;
+      x_qs.c_beam = conn.beam_ratio_light_end;
+      if (qs_minus) m.mis[size_t(sc - 2)].pc = sampler_.Pdf(*qs, &pt, *qs_minus) * qs_minus->flight_rev;
+      Add(image, pixel, order, value * Weight(m, {upbp::kBpt, sc}, s.mis), upbp::kBpt);
+    }
+  }
+}
+
+void UpbpIntegrator::LightTrace(const upbp::MisSettings& settings, const Vertex* lig, int num_light,
+                                std::vector<UpbpPassState::Chunk::Splat>& out, MisScratch& m) const {
+  Vertex camera;
+  camera.type = Vertex::Type::kCamera;
+  camera.p = scene_.camera.eye;
+  camera.pdf_fwd = 1;
+  for (int s = 1; s <= num_light && s - 1 <= max_depth_; ++s) {
+    const Vertex& qs = lig[s - 1];
+    if (qs.delta || (s == 1 && qs.delta_light) || !OrderInRange(qs.order)) continue;
+    Camera::Connection c;
+    if (!scene_.camera.Connect(qs.p, &c)) continue;
+    RGB f;
+    if (s == 1) {
+      const double cos_l = Dot(c.wi, qs.n);
+      if (cos_l <= 0) continue;
+      f = scene_.shapes[size_t(scene_.lights[size_t(qs.light)].shape)].emission * (cos_l / qs.pdf_fwd);
+    } else {
+      f = qs.beta * sampler_.Scatter(qs, lig[s - 2], c.wi) *
+          (qs.oriented() ? std::abs(Dot(c.wi, qs.n)) : 1.0);
+    }
+    if (f.IsBlack()) continue;
+    const Vec3 origin = qs.oriented() ? OffsetRayOrigin(qs.p, qs.n, c.wi) : qs.p;
+    SubpathSampler::ConnectionDensities conn;
+    const RGB tr = sampler_.ConnectionTransmittance(Ray{origin, c.wi, c.distance}, qs.stack, qs.is_medium(),
+                                                    false, &conn, true);
+    if (tr.IsBlack()) continue;
+    const RGB value = f * tr * (c.importance / double(light_paths_));
+    AssemblePath(lig, s, &camera, 1, 0, m.mis, m.pos);
+    m.mis[size_t(s - 1)].pc = sampler_.Pdf(camera, nullptr, qs) * conn.toward_light_end;
+    m.mis[size_t(s - 1)].c_beam = conn.beam_ratio_light_end;
+    if (s >= 2) m.mis[size_t(s - 2)].pc = sampler_.Pdf(qs, &camera, lig[s - 2]) * lig[s - 2].flight_rev;
+    out.push_back({c.pixel, qs.order, int(upbp::kBpt), value * Weight(m, {upbp::kBpt, s}, settings)});
+  }
+}
+
+void UpbpIntegrator::MergePoints(int pixel, const UpbpPassState& s, CameraScratch& scratch,
+                                 PassImage& image) const {
+  const std::vector<Vertex>& cam = scratch.camera;
+  MisScratch& m = scratch.mis;
+  const double inv_pp3d = 1.0 / s.mis.pp3d_factor, inv_surf = 1.0 / s.mis.surf_factor;
+  for (int k = 1; k < int(cam.size()); ++k) {
+    const Vertex& c = cam[size_t(k)];
+    const Vertex& c_prev = cam[size_t(k - 1)];
+    const bool medium = c.is_medium();
+    if (medium ? !(estimators_ & upbp::kPp3d) : (c.delta || !(estimators_ & upbp::kSurf))) continue;
+    if (!medium && c.type != Vertex::Type::kSurface) continue;
+    const Vec3 w_cam = Normalize(c_prev.p - c.p);  // toward the camera
+    RGB camera_beta = c.beta;
+    if (medium) camera_beta = SafeDivide(c.beta, scene_.media[size_t(c.medium)].sigma_s);  // sigma_s once
+    const upbp::Estimator e = medium ? upbp::kPp3d : upbp::kSurf;
+    auto visit = [&](uint32_t photon) {
+      const uint32_t vi = medium ? s.medium_photons[photon] : s.surface_photons[photon];
+      const Vertex& lv = s.vertices[vi];
+      if (medium && lv.medium != c.medium) return;
+      const uint32_t path = s.vertex_path[vi];
+      const Vertex* lig = s.vertices.data() + s.path_begin[path];
+      const int i = int(vi - s.path_begin[path]);
+      if (i + k - 1 > max_depth_) return;
+      const int order = lv.order + c_prev.order;
+      if (!OrderInRange(order)) return;
+      const Vertex& l_prev = lig[i - 1];
+      const Vec3 w_light = Normalize(lv.p - l_prev.p);  // direction of travel into the photon
+      const RGB f =
+          medium ? RGB(HenyeyGreenstein(Dot(w_light, w_cam), lv.g)) : sampler_.ScatterDirs(c, w_light, w_cam);
+      if (f.IsBlack()) return;
+      const RGB value = lv.beta * f * camera_beta * (medium ? inv_pp3d : inv_surf);
+      // Full path: lig[0..i] (the photon is x_i), then cam[k-1..0].
+      AssemblePath(lig, i + 1, cam.data(), k, 0, m.mis, m.pos);
+      MisVertex& xi = m.mis[size_t(i)];
+      xi.pc = c.pdf_fwd;
+      xi.c_beam = c.beam_ratio_fwd;
+      const Vertex& at = medium ? lv : c;  // the scattering vertex whose densities apply
+      m.mis[size_t(i - 1)].pc = SubpathSampler::ConvertDensity(
+                                    sampler_.PdfDirs(at, -w_cam, Normalize(l_prev.p - lv.p)), lv, l_prev) *
+                                l_prev.flight_rev;
+      m.mis[size_t(i + 1)].pl = SubpathSampler::ConvertDensity(
+                                    sampler_.PdfDirs(at, w_light, Normalize(c_prev.p - lv.p)), lv, c_prev) *
+                                c_prev.flight_rev;
+      Add(image, pixel, order, value * Weight(m, {e, i}, s.mis), e);
+    };
+    if (medium) {
+      s.medium_grid.Query(c.p, visit);
+    } else {
+      s.surface_grid.Query(c.p, visit);
+    }
+  }
+}
+
+void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraScratch& scratch,
+                                     PassImage& image) const {
+  const std::vector<Vertex>& cam = scratch.camera;
+  MisScratch& m = scratch.mis;
+  const double max_length = 2 * scene_radius_;
+  const double r_pb2d2 = s.r_pb2d * s.r_pb2d, r_bb1d2 = s.r_bb1d * s.r_bb1d;
+  const double inv_pb2d = 1.0 / s.mis.pb2d_factor, inv_bb1d = 1.0 / s.mis.bb1d_factor;
+  for (const WalkPiece& q : scratch.pieces) {
+    const Medium& medium = scene_.media[size_t(q.medium)];
+    const double length = std::min(short_query_beams_ ? std::min(q.t_event, q.t_end) : q.t_end, max_length);
+    if (!(length > 0)) continue;
+    const int v = q.vertex;  // the camera vertex the query beam's segment starts from
+    const Vertex& cv = cam[size_t(v)];
+    auto query_flight = [&](double t) {
+      return AtDistance(q, medium, t, short_query_beams_, short_photon_beams_);
+    };
+
+    if (estimators_ & upbp::kPb2d) {
+      s.photon_bvh.QuerySegment(q.o, q.d, length, [&](uint32_t photon) {
+        const Vec3& p = s.medium_positions[photon];
+        const double t = Dot(p - q.o, q.d);
+        if (t < 0 || t > length || LengthSquared(p - q.o - q.d * t) > r_pb2d2) return;
+        const uint32_t vi = s.medium_photons[photon];
+        const Vertex& lv = s.vertices[vi];
+        if (lv.medium != q.medium) return;
+        const uint32_t path = s.vertex_path[vi];
+        const Vertex* lig = s.vertices.data() + s.path_begin[path];
+        const int i = int(vi - s.path_begin[path]);
+        if (i + v > max_depth_) return;
+        const int order = lv.order + cv.order;
+        if (!OrderInRange(order)) return;
+        const Vertex& l_prev = lig[i - 1];
+        const Vec3 w_light = Normalize(lv.p - l_prev.p);
+        const PieceFlight fl = query_flight(t);
+        const double p_beam = short_query_beams_ ? fl.pass : 1.0;
+        if (!(p_beam > 0)) return;
+        const RGB value =
+            q.beta * fl.tr * (HenyeyGreenstein(Dot(w_light, -q.d), lv.g) * inv_pb2d / p_beam) * lv.beta;
+        // Full path: lig[0..i], then cam[v..0].
+        AssemblePath(lig, i + 1, cam.data(), v + 1, 0, m.mis, m.pos);
+        const Vec3 x = q.o + q.d * t;
+        MisVertex& xi = m.mis[size_t(i)];
+        xi.pc = SubpathSampler::ConvertDensity(q.pdf_dir, cv, x, Vec3()) * fl.fwd;
+        xi.c_beam = fl.fwd_beam_ratio;
+        m.mis[size_t(i - 1)].pc = SubpathSampler::ConvertDensity(
+                                      sampler_.PdfDirs(lv, q.d, Normalize(l_prev.p - lv.p)), lv, l_prev) *
+                                  l_prev.flight_rev;
+        MisVertex& x_next = m.mis[size_t(i + 1)];
+        x_next.pl =
+            SubpathSampler::ConvertDensity(sampler_.PdfDirs(lv, w_light, Normalize(cv.p - lv.p)), lv, cv) *
+            fl.rev;
+        x_next.l_beam = fl.rev_beam_ratio;
+        Add(image, pixel, order, value * Weight(m, {upbp::kPb2d, i}, s.mis), upbp::kPb2d);
+      });
+    }
+
+    if (estimators_ & upbp::kBb1d) {
+      s.beam_bvh.QuerySegment(q.o, q.d, length, [&](uint32_t chunk) {
+        const UpbpPassState::BeamChunk& bc = s.beam_chunks[chunk];
+        const WalkPiece& b = s.beams[bc.beam];
+        if (b.medium != q.medium) return;
+        // Closest points of the two lines: b.o + tl b.d and q.o + tc q.d.
+        const Vec3 w0 = b.o - q.o;
+        const double cos_bq = Dot(b.d, q.d), sin2 = 1 - cos_bq * cos_bq;
+        if (sin2 < 1e-12) return;  // parallel beams: the 1D kernel's Jacobian vanishes
+        const double db = Dot(b.d, w0), dq = Dot(q.d, w0);
+        const double tl = (cos_bq * dq - db) / sin2, tc = (dq - cos_bq * db) / sin2;
+        if (tl < bc.t0 || tl >= bc.t1 || tc < 0 || tc > length) return;
+        if (LengthSquared(b.o + b.d * tl - q.o - q.d * tc) > r_bb1d2) return;
+        const uint32_t path = s.beam_path[bc.beam];
+        const Vertex* lig = s.vertices.data() + s.path_begin[path];
+        const int vl = b.vertex;
+        if (vl + v + 1 > max_depth_) return;
+        const int order = lig[vl].order + 1 + cv.order;
+        if (!OrderInRange(order)) return;
+        const double sin_theta = std::sqrt(sin2);
+        const PieceFlight fb = AtDistance(b, medium, tl, short_photon_beams_, short_query_beams_);
+        const PieceFlight fq = query_flight(tc);
+        const double pb = short_photon_beams_ ? fb.pass : 1.0, pq = short_query_beams_ ? fq.pass : 1.0;
+        if (!(pb > 0 && pq > 0)) return;
+        const RGB value = b.beta * fb.tr * medium.sigma_s * q.beta * fq.tr *
+                          (HenyeyGreenstein(Dot(b.d, -q.d), medium.g) * inv_bb1d / (sin_theta * pb * pq));
+        // Full path: lig[0..vl], the merged point, cam[v..0].
+        AssemblePath(lig, vl + 1, cam.data(), v + 1, 1, m.mis, m.pos);
+        const int i = vl + 1;
+        const Vec3 x = q.o + q.d * tc;
+        m.pos[size_t(i)] = x;
+        MisVertex& xi = m.mis[size_t(i)];
+        xi.medium = true;
+        xi.pl = SubpathSampler::ConvertDensity(b.pdf_dir, lig[vl], x, Vec3()) * fb.fwd;
+        xi.l_beam = fb.fwd_beam_ratio;
+        xi.pc = SubpathSampler::ConvertDensity(q.pdf_dir, cv, x, Vec3()) * fq.fwd;
+        xi.c_beam = fq.fwd_beam_ratio;
+        Vertex merged;
+        merged.type = Vertex::Type::kMedium;
+        merged.p = x;
+        merged.g = medium.g;
+        MisVertex& x_prev = m.mis[size_t(i - 1)];
+        x_prev.pc = SubpathSampler::ConvertDensity(sampler_.PdfDirs(merged, q.d, Normalize(lig[vl].p - x)),
+                                                   merged, lig[vl]) *
+                    fb.rev;
+        x_prev.c_beam = fb.rev_beam_ratio;
+        MisVertex& x_next = m.mis[size_t(i + 1)];
+        x_next.pl =
+            SubpathSampler::ConvertDensity(sampler_.PdfDirs(merged, b.d, Normalize(cv.p - x)), merged, cv) *
+            fq.rev;
+        x_next.l_beam = fq.rev_beam_ratio;
+        Add(image, pixel, order, value * Weight(m, {upbp::kBb1d, i}, s.mis), upbp::kBb1d);
+      });
+    }
+  }
+}
+
+}  // namespace haze

@@ -1,0 +1,147 @@
+// UPBP's extended MIS (integrators/upbp/upbp_mis.h) over randomly generated
+// paths: the weights of all techniques that can sample a path sum to 1, and
+// without delta vertices each weight is the heuristic over the techniques'
+// plain density products (the definitions, not the ratio walk).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "engine/core/rng.h"
+#include "integrators/upbp/upbp_mis.h"
+
+namespace haze::upbp {
+namespace {
+
+constexpr Estimator kAll[] = {kBpt, kSurf, kPp3d, kPb2d, kBb1d};
+
+std::vector<Technique> AllTechniques(int n) {
+  std::vector<Technique> t;
+  for (int s = 0; s < n; ++s) t.push_back({kBpt, s});
+  for (Estimator e : kAll)
+    if (e != kBpt)
+      for (int i = 0; i < n; ++i) t.push_back({e, i});
+  return t;
+}
+
+double LogUniform(Rng& rng, double lo, double hi) { return lo * std::pow(hi / lo, rng.Uniform()); }
+
+std::vector<MisVertex> RandomPath(Rng& rng, int n, bool allow_delta) {
+  std::vector<MisVertex> path(static_cast<size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    MisVertex& v = path[size_t(j)];
+    v.pl = LogUniform(rng, 1e-3, 1e3);
+    v.pc = LogUniform(rng, 1e-3, 1e3);
+    const bool interior = j > 0 && j < n - 1;
+    v.medium = interior && rng.Uniform() < 0.6;
+    if (v.medium) {
+      v.l_beam = LogUniform(rng, 0.1, 10);
+      v.c_beam = LogUniform(rng, 0.1, 10);
+      v.sin_theta = rng.Uniform();
+    }
+    if (allow_delta && interior && !v.medium && rng.Uniform() < 0.3) v.specular = true;
+  }
+  if (allow_delta) {
+    path[0].delta_light = rng.Uniform() < 0.3;
+    // A specular vertex makes its neighbours' densities from its side deltas (0 here).
+    for (int j = 1; j < n - 1; ++j) {
+      if (!path[size_t(j)].specular) continue;
+      path[size_t(j + 1)].pl = 0;
+      path[size_t(j - 1)].pc = 0;
+    }
+    if (path[0].delta_light) path[0].pc = 0;
+  }
+  return path;
+}
+
+MisSettings RandomSettings(Rng& rng, unsigned estimators, double exponent) {
+  MisSettings s;
+  s.estimators = estimators;
+  s.exponent = exponent;
+  s.light_tracing_count = LogUniform(rng, 0.1, 10);
+  s.surf_factor = LogUniform(rng, 1e-2, 1e2);
+  s.pp3d_factor = LogUniform(rng, 1e-2, 1e2);
+  s.pb2d_factor = LogUniform(rng, 1e-2, 1e2);
+  s.bb1d_factor = LogUniform(rng, 1e-2, 1e2);
+  return s;
+}
+
+TEST(UpbpMis, WeightsOfAllTechniquesSumToOne) {
+  Rng rng(11, 0, 0);
+  int checked = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int n = 2 + int(rng.UniformInt(12));
+    const auto path = RandomPath(rng, n, /*allow_delta=*/true);
+    const unsigned estimators = 1 + rng.UniformInt(31);
+    const double exponent = std::array<double, 3>{0, 1, 2}[rng.UniformInt(3)];
+    const MisSettings settings = RandomSettings(rng, estimators, exponent);
+    double sum = 0;
+    int valid = 0;
+    for (const Technique& t : AllTechniques(n)) {
+      const double w = MisWeight(path.data(), n, t, settings);
+      EXPECT_GE(w, 0);
+      if (!TechniqueValid(path.data(), n, t, settings)) {
+        EXPECT_EQ(w, 0) << "an invalid technique got weight";
+      } else {
+        ++valid;
+      }
+      sum += w;
+    }
+    if (valid == 0) continue;
+    ++checked;
+    ASSERT_NEAR(sum, 1.0, 1e-10) << "trial " << trial << ", n " << n << ", estimators " << estimators
+                                 << ", exponent " << exponent;
+  }
+  EXPECT_GT(checked, 3000);
+}
+
+TEST(UpbpMis, WeightIsTheHeuristicOverPlainDensityProducts) {
+  Rng rng(12, 0, 0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int n = 2 + int(rng.UniformInt(10));
+    const auto path = RandomPath(rng, n, /*allow_delta=*/false);
+    const unsigned estimators = 1 + rng.UniformInt(31);
+    for (double exponent : {1.0, 2.0}) {
+      const MisSettings settings = RandomSettings(rng, estimators, exponent);
+      const auto techniques = AllTechniques(n);
+      double sum = 0;
+      for (const Technique& t : techniques)
+        if (TechniqueValid(path.data(), n, t, settings))
+          sum += std::pow(TechniqueDensity(path.data(), n, t, settings), exponent);
+      for (const Technique& t : techniques) {
+        if (!TechniqueValid(path.data(), n, t, settings)) continue;
+        const double expected = std::pow(TechniqueDensity(path.data(), n, t, settings), exponent) / sum;
+        ASSERT_NEAR(MisWeight(path.data(), n, t, settings), expected, 1e-9 * std::max(1.0, expected))
+            << "trial " << trial << " technique " << EstimatorName(t.estimator) << " " << t.index;
+      }
+    }
+  }
+}
+
+TEST(UpbpMis, NoMergeOrConnectionAtASpecularVertex) {
+  // light - medium - glass - medium - camera
+  std::vector<MisVertex> path(5);
+  for (auto& v : path) v.pl = v.pc = 1;
+  path[1].medium = path[3].medium = true;
+  path[1].l_beam = path[1].c_beam = path[3].l_beam = path[3].c_beam = 1;
+  path[1].sin_theta = path[3].sin_theta = 0.5;
+  path[2].specular = true;
+  MisSettings settings;
+  settings.estimators = kBpt | kSurf | kPp3d | kPb2d | kBb1d;
+  settings.surf_factor = settings.pp3d_factor = settings.pb2d_factor = settings.bb1d_factor = 1;
+  EXPECT_FALSE(TechniqueValid(path.data(), 5, {kBpt, 2}, settings));  // connects x1 - x2
+  EXPECT_FALSE(TechniqueValid(path.data(), 5, {kBpt, 3}, settings));  // connects x2 - x3
+  EXPECT_FALSE(TechniqueValid(path.data(), 5, {kSurf, 2}, settings));
+  EXPECT_TRUE(TechniqueValid(path.data(), 5, {kPp3d, 3}, settings));
+  EXPECT_FALSE(TechniqueValid(path.data(), 5, {kPp3d, 2}, settings));
+  EXPECT_FALSE(TechniqueValid(path.data(), 5, {kPp3d, 0}, settings));  // not at the light
+  EXPECT_FALSE(TechniqueValid(path.data(), 5, {kBb1d, 4}, settings));  // not at the camera
+  // Only BPT on: an equal split between its 3 valid techniques under equal densities.
+  settings.estimators = kBpt;
+  settings.exponent = 0;
+  EXPECT_DOUBLE_EQ(MisWeight(path.data(), 5, {kBpt, 1}, settings), 1.0 / 3.0);
+}
+
+}  // namespace
+}  // namespace haze::upbp
