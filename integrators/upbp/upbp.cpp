@@ -40,13 +40,10 @@
 //   photon_beams (short | long, short), query_beams (short | long, long)
 //   debug_layers (bool, true)  the share of each estimator after MIS in
 //                              layers upbp.bpt, upbp.surf, ...
-// Open (issue 9): under the power or balance heuristic, pp3d and pb2d alone
-// read 4-12 % high at orders >= 2 on an index-matched sphere, radius-
-// independently, while equal weights are unbiased and bb1d and bpt are
-// unbiased under MIS: a density of their merges (the merged vertex is a
-// stored photon) disagrees between techniques. At the default radii they
-// carry 1-2 % of an image (tests/physics/upbp_test.cpp checks the full
-// combination against bdpt and vrl).
+// MIS evaluates every technique's densities on the same path: a merged
+// vertex is the photon's position (the camera's density is taken there, not
+// at its own nearby vertex), or the weights of merges at different vertices
+// stop summing to 1 where 1/d^2 varies within the radius.
 // Deterministic: every random number comes from (seed, pass, path or
 // pixel) streams, the light pass fills chunks in parallel and concatenates
 // them in order, and the search structures are built from that order.

@@ -246,7 +246,18 @@ void UpbpIntegrator::MergePoints(int pixel, const UpbpPassState& s, CameraScratc
       // Full path: lig[0..i] (the photon is x_i), then cam[k-1..0].
       AssemblePath(lig, i + 1, cam.data(), k, 0, m.mis, m.pos);
       MisVertex& xi = m.mis[size_t(i)];
-      xi.pc = c.pdf_fwd;
+      // The camera's density at the photon, not at its own vertex c: every
+      // technique must weigh the same path (its vertices the photon's
+      // positions), or the weights stop summing to 1 wherever 1/d^2 varies
+      // within the radius. The flight factor is c's.
+      const Vertex* c_prev2 = k >= 2 ? &cam[size_t(k - 2)] : nullptr;
+      const double at_c = sampler_.Pdf(c_prev, c_prev2, c);
+      xi.pc = at_c > 0 ? c.pdf_fwd *
+                             SubpathSampler::ConvertDensity(
+                                 sampler_.PdfDir(c_prev, c_prev2, Normalize(lv.p - c_prev.p)), c_prev, lv.p,
+                                 medium ? Vec3() : lv.n) /
+                             at_c
+                       : c.pdf_fwd;
       xi.c_beam = c.beam_ratio_fwd;
       const Vertex& at = medium ? lv : c;  // the scattering vertex whose densities apply
       m.mis[size_t(i - 1)].pc = SubpathSampler::ConvertDensity(
@@ -305,9 +316,13 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
             q.beta * fl.tr * (HenyeyGreenstein(Dot(w_light, -q.d), lv.g) * inv_pb2d / p_beam) * lv.beta;
         // Full path: lig[0..i], then cam[v..0].
         AssemblePath(lig, i + 1, cam.data(), v + 1, 0, m.mis, m.pos);
-        const Vec3 x = q.o + q.d * t;
         MisVertex& xi = m.mis[size_t(i)];
-        xi.pc = SubpathSampler::ConvertDensity(q.pdf_dir, cv, x, Vec3()) * fl.fwd;
+        // At the photon's position (see MergePoints): the direction toward it, not the ray's.
+        const Vertex* cv_prev = v >= 1 ? &cam[size_t(v - 1)] : nullptr;
+        xi.pc = q.pdf_dir > 0 ? SubpathSampler::ConvertDensity(
+                                    sampler_.PdfDir(cv, cv_prev, Normalize(lv.p - cv.p)), cv, lv.p, Vec3()) *
+                                    fl.fwd
+                              : 0;
         xi.c_beam = fl.fwd_beam_ratio;
         m.mis[size_t(i - 1)].pc = SubpathSampler::ConvertDensity(
                                       sampler_.PdfDirs(lv, q.d, Normalize(l_prev.p - lv.p)), lv, l_prev) *

@@ -85,14 +85,14 @@ TEST(Upbp, AgreesWithVrlAndBdptBehindGlassUnderAPointLight) {
   ExpectLayersAgree(up.film, order0, bd.film, order0, "glass, point light order.0", 8);
 }
 
-// Alone (the others off) each estimator estimates the paths it can sample:
-// the volumetric ones every path with a medium vertex (orders >= 1), surface
-// photons the surface-only paths here (order 0: the lamp is out of view, so
-// every such path has a diffuse vertex), bpt all of them. bb1d and bpt are
-// checked under the power heuristic among their own techniques; pp3d and
-// pb2d under equal weights on orders >= 2 (see upbp.cpp: under the power
-// heuristic they read high there, an open question) and under the power
-// heuristic on order 1, where a path has one merging technique.
+// Alone (the others off, MIS among its own techniques) each estimator
+// estimates the paths it can sample: the volumetric ones every path with a
+// medium vertex (orders >= 1), surface photons the surface-only paths here
+// (order 0: the lamp is out of view, so every such path has a diffuse
+// vertex), bpt all of them. Orders >= 2 check that the merges at different
+// vertices of one path weigh the same path: when the camera density of a
+// photon was taken at the camera's own vertex instead, pp3d and pb2d read
+// 4-12 % high there (their equal-weight versions did not).
 TEST(Upbp, EachEstimatorAloneEstimatesItsPathClass) {
   const std::map<std::string, std::string> depth{{"max_depth", "16"}};
   const Rendered bd = Render(kMatchedSphere, "bdpt", 2048, depth, 57);
@@ -102,21 +102,37 @@ TEST(Upbp, EachEstimatorAloneEstimatesItsPathClass) {
     more[estimator] = "true";
     return Render(kMatchedSphere, "upbp", 2048, With(With(depth, off), more), 58);
   };
-  const Rendered bb1d = alone("bb1d", {{"beam_paths", "256"}});
-  ExpectOrderLayersAgree(bb1d, bd, "bb1d alone", 1, 8);
-  for (const char* estimator : {"pp3d", "pb2d"}) {
-    const Rendered power = alone(estimator, {{"radius_pp3d", "0.01"}});
-    const FilmLayout& l = power.film.layout();
-    ExpectLayersAgree(power.film, l.OrderLayer(1), bd.film, l.OrderLayer(1),
-                      std::string(estimator) + " alone order.1", 8);
-    const Rendered equal = alone(estimator, {{"radius_pp3d", "0.01"}, {"mis", "none"}});
-    ExpectOrderLayersAgree(equal, bd, std::string(estimator) + " alone, equal weights", 2, 8);
-  }
+  ExpectOrderLayersAgree(alone("bb1d", {{"beam_paths", "256"}}), bd, "bb1d alone", 1, 8);
+  ExpectOrderLayersAgree(alone("pb2d", {}), bd, "pb2d alone", 1, 8);
+  ExpectOrderLayersAgree(alone("pp3d", {{"radius_pp3d", "0.01"}}), bd, "pp3d alone", 1, 8);
   const Rendered surf = alone("surf", {{"radius_surf", "0.01"}});
   const FilmLayout& l = surf.film.layout();
   ExpectLayersAgree(surf.film, l.OrderLayer(0), bd.film, l.OrderLayer(0), "surf alone order.0", 8);
-  const Rendered bpt = alone("bpt", {});
-  ExpectOrderLayersAgree(bpt, bd, "bpt alone", 0, 8);
+  ExpectOrderLayersAgree(alone("bpt", {}), bd, "bpt alone", 0, 8);
+}
+
+// Merges at different vertices of one path must weigh the same path. With
+// the radius fixed, kernel bias is the same under any weighting of two
+// merges that share it, so the power heuristic must match equal weights on
+// the order-2 paths (light, medium, medium, camera) of a depth-2 render.
+// Taking the camera's density at its own vertex instead of the photon's
+// made the power heuristic read 9 % above equal weights here.
+TEST(Upbp, MergesAtDifferentVerticesWeighTheSamePath) {
+  for (const char* estimator : {"pb2d", "pp3d"}) {
+    std::map<std::string, std::string> p{{"max_depth", "2"}, {"bpt", "false"},     {"surf", "false"},
+                                         {"pp3d", "false"},  {"pb2d", "false"},    {"bb1d", "false"},
+                                         {"radius", "0.01"}, {"radius_alpha", "1"}};
+    p[estimator] = "true";
+    const Rendered power = Render(kMatchedSphere, "upbp", 8192, p, 68);
+    p["mis"] = "none";
+    const Rendered equal = Render(kMatchedSphere, "upbp", 8192, p, 69);
+    const int layer = power.film.layout().OrderLayer(2);
+    for (int c = 0; c < 3; ++c) {
+      const Estimate a = RegionMean(power.film, layer, c, 0, 0, 16, 16);
+      const Estimate b = RegionMean(equal.film, layer, c, 0, 0, 16, 16);
+      EXPECT_NEAR(a.mean, b.mean, 4 * std::hypot(a.se, b.se)) << estimator << " channel " << c;
+    }
+  }
 }
 
 // bpt alone is bdpt: behind glass, where connections cannot cross the
