@@ -126,9 +126,8 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       IntegratorEntry e;
       e.name = "upbp";
       e.summary =
-          "unified points, beams and paths (Krivanek et al. 2014): BPT, surface photons, PP3D, PB2D, BB1D "
-          "under "
-          "one extended MIS";
+          "unified points, beams and paths (Krivanek et al. 2014): BPT, surface photons, PP3D, PB2D, "
+          "BB1D under one extended MIS";
       e.params = UpbpIntegrator::Params();
       e.stages = {"light_pass", "gather", "finish_pass"};
       e.extra_layers = UpbpIntegrator::DebugLayers();

@@ -212,24 +212,9 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
       } else if (t == 1) {
         // Light tracing: connect the light vertex to the camera, splat.
         const Vertex& qs = lig[size_t(s - 1)];
-        if (qs.delta || (s == 1 && qs.delta_light)) continue;
         Camera::Connection c;
-        if (!scene_.camera.Connect(qs.p, &c)) continue;
-        RGB f;
-        if (s == 1) {
-          const double cos_l = Dot(c.wi, qs.n);
-          if (cos_l <= 0) continue;
-          f = scene_.shapes[size_t(scene_.lights[size_t(qs.light)].shape)].emission * (cos_l / qs.pdf_fwd);
-        } else {
-          f = qs.beta * sampler_.Scatter(qs, lig[size_t(s - 2)], c.wi) *
-              (qs.oriented() ? std::abs(Dot(c.wi, qs.n)) : 1.0);
-        }
-        if (f.IsBlack()) continue;
-        const Vec3 origin = qs.oriented() ? OffsetRayOrigin(qs.p, qs.n, c.wi) : qs.p;
-        const RGB tr = sampler_.ConnectionTransmittance(Ray{origin, c.wi, c.distance}, qs.stack,
-                                                        qs.type == Vertex::Type::kMedium, false, &conn, true);
-        if (tr.IsBlack()) continue;
-        value = f * tr * (c.importance / paths_per_pass);
+        value = sampler_.CameraConnection(lig.data(), s, &c, &conn) / paths_per_pass;
+        if (value.IsBlack()) continue;
         order = qs.order;
         sampled = cam[0];
         if (!OrderInRange(order)) continue;

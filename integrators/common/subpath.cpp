@@ -281,6 +281,27 @@ RGB SubpathSampler::NextEvent(const PathVertex& pt, const PathVertex& pt_minus, 
   return pt.beta * f * tr * ls.radiance / (ls.pdf * light_select_pdf_);
 }
 
+RGB SubpathSampler::CameraConnection(const PathVertex* light, int s, Camera::Connection* connection,
+                                     ConnectionDensities* conn) const {
+  const PathVertex& qs = light[s - 1];
+  if (qs.delta || (s == 1 && qs.delta_light)) return RGB(0);
+  Camera::Connection& c = *connection;
+  if (!scene_.camera.Connect(qs.p, &c)) return RGB(0);
+  RGB f;
+  if (s == 1) {
+    const double cos_l = Dot(c.wi, qs.n);
+    if (cos_l <= 0) return RGB(0);
+    f = scene_.shapes[size_t(scene_.lights[size_t(qs.light)].shape)].emission * (cos_l / qs.pdf_fwd);
+  } else {
+    f = qs.beta * Scatter(qs, light[s - 2], c.wi) * (qs.oriented() ? std::abs(Dot(c.wi, qs.n)) : 1.0);
+  }
+  if (f.IsBlack()) return RGB(0);
+  const Vec3 origin = qs.oriented() ? OffsetRayOrigin(qs.p, qs.n, c.wi) : qs.p;
+  const RGB tr =
+      ConnectionTransmittance(Ray{origin, c.wi, c.distance}, qs.stack, qs.is_medium(), false, conn, true);
+  return tr.IsBlack() ? RGB(0) : f * tr * c.importance;
+}
+
 RGB SubpathSampler::ConnectionTransmittance(const Ray& ray, MediumStack stack, bool from_medium_vertex,
                                             bool to_medium_vertex, ConnectionDensities* conn,
                                             bool from_light_side) const {

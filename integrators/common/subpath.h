@@ -175,6 +175,13 @@ class SubpathSampler {
   RGB NextEvent(const PathVertex& pt, const PathVertex& pt_minus, Rng& rng, PathVertex* sampled,
                 ConnectionDensities* conn) const;
 
+  /// Light tracing (t = 1): connects light vertex s - 1 of `light` to the
+  /// camera and returns f tr W (the pixel measurement of one light path;
+  /// black when it cannot, occluded or behind the camera), the pixel in
+  /// `connection` and the connection's densities. s = 1 is the emitter itself.
+  RGB CameraConnection(const PathVertex* light, int s, Camera::Connection* connection,
+                       ConnectionDensities* conn) const;
+
   double light_select_pdf() const { return light_select_pdf_; }
   const MediumStack& camera_stack() const { return camera_stack_; }
   const Options& options() const { return options_; }

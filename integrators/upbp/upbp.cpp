@@ -328,8 +328,7 @@ nlohmann::json UpbpIntegrator::Stats() const {
 
 void UpbpIntegrator::FinishPass(int64_t, PassState* state, PassImage& image) const {
   for (const auto& c : static_cast<UpbpPassState*>(state)->chunks)
-    for (const auto& splat : c.splats)
-      Add(image, splat.pixel, splat.order, splat.value, upbp::Estimator(splat.estimator));
+    for (const auto& splat : c.splats) Add(image, splat.pixel, splat.order, splat.value, upbp::kBpt);
 }
 
 void UpbpIntegrator::Add(PassImage& image, int pixel, int order, const RGB& value, upbp::Estimator e) const {
@@ -338,7 +337,7 @@ void UpbpIntegrator::Add(PassImage& image, int pixel, int order, const RGB& valu
 
 const PathVertex* UpbpIntegrator::LightPath(const UpbpPassState& s, uint32_t path, int* count) const {
   const uint32_t b = s.path_begin[path], e = s.path_begin[path + 1];
-  *count = int(e - b);
+  if (count) *count = int(e - b);
   return s.vertices.data() + b;
 }
 

@@ -24,8 +24,8 @@ struct UpbpPassState final : PassState {
     std::vector<uint32_t> path_begin;  // per path of the chunk: first vertex (chunk-local)
     std::vector<WalkPiece> pieces;
     std::vector<uint32_t> piece_path;  // per piece: the path (global index)
-    struct Splat {
-      int pixel, order, estimator;
+    struct Splat {                     // light tracing (bpt's t = 1)
+      int pixel, order;
       RGB value;
     };
     std::vector<Splat> splats;
@@ -94,7 +94,8 @@ class UpbpIntegrator final : public Integrator {
   void MergePoints(int pixel, const UpbpPassState& s, CameraScratch& scratch, PassImage& image) const;
   void MergeQueryBeams(int pixel, const UpbpPassState& s, CameraScratch& scratch, PassImage& image) const;
 
-  const Vertex* LightPath(const UpbpPassState& s, uint32_t path, int* count) const;
+  /// Light path `path`'s vertices (and their count).
+  const Vertex* LightPath(const UpbpPassState& s, uint32_t path, int* count = nullptr) const;
   double Weight(MisScratch& m, upbp::Technique t, const upbp::MisSettings& settings) const;
   void Add(PassImage& image, int pixel, int order, const RGB& value, upbp::Estimator e) const;
 

@@ -69,7 +69,7 @@ double SinBetween(const Vec3& a, const Vec3& b) { return Length(Cross(a, b)); }
 double UpbpIntegrator::Weight(MisScratch& m, upbp::Technique t, const upbp::MisSettings& settings) const {
   // sin theta between the light-side and camera-side directions at every medium vertex (BB1D's Jacobian).
   const int n = int(m.mis.size());
-  for (int j = 1; j + 1 < n; ++j) {
+  for (int j = 1; (settings.estimators & upbp::kBb1d) && j + 1 < n; ++j) {
     if (!m.mis[size_t(j)].medium) continue;
     const Vec3 a = m.pos[size_t(j)] - m.pos[size_t(j - 1)], b = m.pos[size_t(j)] - m.pos[size_t(j + 1)];
     const double la = Length(a), lb = Length(b);
@@ -185,30 +185,16 @@ void UpbpIntegrator::LightTrace(const upbp::MisSettings& settings, const Vertex*
   camera.pdf_fwd = 1;
   for (int s = 1; s <= num_light && s - 1 <= max_depth_; ++s) {
     const Vertex& qs = lig[s - 1];
-    if (qs.delta || (s == 1 && qs.delta_light) || !OrderInRange(qs.order)) continue;
+    if (!OrderInRange(qs.order)) continue;
     Camera::Connection c;
-    if (!scene_.camera.Connect(qs.p, &c)) continue;
-    RGB f;
-    if (s == 1) {
-      const double cos_l = Dot(c.wi, qs.n);
-      if (cos_l <= 0) continue;
-      f = scene_.shapes[size_t(scene_.lights[size_t(qs.light)].shape)].emission * (cos_l / qs.pdf_fwd);
-    } else {
-      f = qs.beta * sampler_.Scatter(qs, lig[s - 2], c.wi) *
-          (qs.oriented() ? std::abs(Dot(c.wi, qs.n)) : 1.0);
-    }
-    if (f.IsBlack()) continue;
-    const Vec3 origin = qs.oriented() ? OffsetRayOrigin(qs.p, qs.n, c.wi) : qs.p;
     SubpathSampler::ConnectionDensities conn;
-    const RGB tr = sampler_.ConnectionTransmittance(Ray{origin, c.wi, c.distance}, qs.stack, qs.is_medium(),
-                                                    false, &conn, true);
-    if (tr.IsBlack()) continue;
-    const RGB value = f * tr * (c.importance / double(light_paths_));
+    const RGB value = sampler_.CameraConnection(lig, s, &c, &conn) / double(light_paths_);
+    if (value.IsBlack()) continue;
     AssemblePath(lig, s, &camera, 1, 0, m.mis, m.pos);
     m.mis[size_t(s - 1)].pc = sampler_.Pdf(camera, nullptr, qs) * conn.toward_light_end;
     m.mis[size_t(s - 1)].c_beam = conn.beam_ratio_light_end;
     if (s >= 2) m.mis[size_t(s - 2)].pc = sampler_.Pdf(qs, &camera, lig[s - 2]) * lig[s - 2].flight_rev;
-    out.push_back({c.pixel, qs.order, int(upbp::kBpt), value * Weight(m, {upbp::kBpt, s}, settings)});
+    out.push_back({c.pixel, qs.order, value * Weight(m, {upbp::kBpt, s}, settings)});
   }
 }
 
@@ -231,9 +217,8 @@ void UpbpIntegrator::MergePoints(int pixel, const UpbpPassState& s, CameraScratc
       const uint32_t vi = medium ? s.medium_photons[photon] : s.surface_photons[photon];
       const Vertex& lv = s.vertices[vi];
       if (medium && lv.medium != c.medium) return;
-      const uint32_t path = s.vertex_path[vi];
-      const Vertex* lig = s.vertices.data() + s.path_begin[path];
-      const int i = int(vi - s.path_begin[path]);
+      const Vertex* lig = LightPath(s, s.vertex_path[vi]);
+      const int i = int(&lv - lig);
       if (i + k - 1 > max_depth_) return;
       const int order = lv.order + c_prev.order;
       if (!OrderInRange(order)) return;
@@ -301,9 +286,8 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
         const uint32_t vi = s.medium_photons[photon];
         const Vertex& lv = s.vertices[vi];
         if (lv.medium != q.medium) return;
-        const uint32_t path = s.vertex_path[vi];
-        const Vertex* lig = s.vertices.data() + s.path_begin[path];
-        const int i = int(vi - s.path_begin[path]);
+        const Vertex* lig = LightPath(s, s.vertex_path[vi]);
+        const int i = int(&lv - lig);
         if (i + v > max_depth_) return;
         const int order = lv.order + cv.order;
         if (!OrderInRange(order)) return;
@@ -349,8 +333,7 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
         const double tl = (cos_bq * dq - db) / sin2, tc = (dq - cos_bq * db) / sin2;
         if (tl < bc.t0 || tl >= bc.t1 || tc < 0 || tc > length) return;
         if (LengthSquared(b.o + b.d * tl - q.o - q.d * tc) > r_bb1d2) return;
-        const uint32_t path = s.beam_path[bc.beam];
-        const Vertex* lig = s.vertices.data() + s.path_begin[path];
+        const Vertex* lig = LightPath(s, s.beam_path[bc.beam]);
         const int vl = b.vertex;
         if (vl + v + 1 > max_depth_) return;
         const int order = lig[vl].order + 1 + cv.order;
