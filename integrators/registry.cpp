@@ -32,10 +32,12 @@ std::vector<ParamSpec> TableParams() {
 TableOptions TableOptionsFor(const IntegratorEntry& entry, const IntegratorParams& params) {
   TableOptions options;
   options.point_tables = entry.uses_point_tables;
+  options.segment_tables = entry.uses_segment_tables;
   options.min_order = params.Int("ms_order");
   options.photons = params.Int("table_photons");
   options.tolerance = params.Real("table_tolerance");
   options.halfspace_gains = params.Choice("ms_boundary") == "halfspace";
+  options.gains_reflected = !entry.renders_boundary_reflections;
   // Not the render seed: a table is a property of the material (its
   // statistical error is in its header), so every seed of a study shares
   // one cached table instead of rebuilding it.
@@ -133,6 +135,25 @@ const std::vector<IntegratorEntry>& IntegratorTable() {
       e.extra_layers = UpbpIntegrator::DebugLayers();
       e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
         return std::unique_ptr<Integrator>(new UpbpIntegrator(s, r, p));
+      };
+      t.push_back(std::move(e));
+    }
+    {
+      IntegratorEntry e;
+      e.name = "upbp_ms";
+      e.summary =
+          "UPBP for orders < ms_order plus point tables sourced at light paths' first medium events "
+          "(PHYSICS.md); layer ms";
+      e.params = UpbpIntegrator::MsParams();
+      e.stages = {"tables", "light_pass", "gather", "finish_pass"};
+      e.uses_ms_tables = true;
+      e.uses_segment_tables = false;           // photon points are point sources
+      e.renders_boundary_reflections = false;  // UPBP stops below m
+      e.extra_layers = UpbpIntegrator::DebugLayers();
+      e.factory = [](const Scene& s, const RenderSettings& r, const IntegratorParams& p) {
+        if (!r.tables)
+          throw std::invalid_argument("upbp_ms needs the multiple-scattering tables (tables stage)");
+        return std::unique_ptr<Integrator>(new UpbpIntegrator(s, r, p, /*tables=*/true));
       };
       t.push_back(std::move(e));
     }

@@ -50,8 +50,13 @@ struct IntegratorEntry {
   std::vector<ParamSpec> params;    // includes the common min_order / max_order
   std::vector<std::string> stages;  // pipeline nodes it uses, e.g. {"gather"}
   bool uses_ms_tables = false;
-  bool uses_point_tables = true;  // with uses_ms_tables: false if only segment tables are read
-  bool measures_flux = false;     // can splat into a flux-meter camera (light tracers)
+  bool uses_point_tables = true;    // with uses_ms_tables: false if no point tables are read
+  bool uses_segment_tables = true;  // ... no segment tables
+  // ... false if the integrator has no surface branch rendering light that
+  // the boundary reflects just before the camera-side event (vrl_ms has):
+  // its half-space gains then carry that light (HalfspaceGainDefinition).
+  bool renders_boundary_reflections = true;
+  bool measures_flux = false;  // can splat into a flux-meter camera (light tracers)
   // Debug layers it writes (FilmLayout extras, e.g. one estimator's share
   // after MIS); k-th name = extra index k of PassImage::AddContribution.
   std::vector<std::string> extra_layers;

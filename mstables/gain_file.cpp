@@ -25,15 +25,18 @@ constexpr const char* kFormat = "haze-halfspace-gain-1";
 double Canonical(double v) { return v + 0.0; }
 
 json DefinitionJson(const HalfspaceGainDefinition& d) {
-  return {{"albedo", Canonical(d.albedo)},
-          {"g", Canonical(d.g)},
-          {"min_order", d.min_order},
-          {"eta", Canonical(d.eta)},
-          {"extent", Canonical(d.extent)},
-          {"n_depth", d.n_depth},
-          {"n_mu", d.n_mu},
-          {"photons", d.photons},
-          {"seed", d.seed}};
+  json j = {{"albedo", Canonical(d.albedo)},
+            {"g", Canonical(d.g)},
+            {"min_order", d.min_order},
+            {"eta", Canonical(d.eta)},
+            {"extent", Canonical(d.extent)},
+            {"n_depth", d.n_depth},
+            {"n_mu", d.n_mu},
+            {"photons", d.photons},
+            {"seed", d.seed}};
+  // Only when set: the keys and files of the gains without it stay as they were.
+  if (d.reflected) j["reflected"] = true;
+  return j;
 }
 
 template <typename T>
@@ -96,6 +99,7 @@ HalfspaceGain ReadGainFile(const std::string& path) {
   def.n_mu = Field<int>(d, "n_mu", path);
   def.photons = Field<int64_t>(d, "photons", path);
   def.seed = Field<uint64_t>(d, "seed", path);
+  def.reflected = d.contains("reflected") && Field<bool>(d, "reflected", path);
   try {
     return HalfspaceGain(def, Field<std::vector<float>>(doc, "gain", path),
                          Field<double>(doc, "relative_error", path), Field<double>(doc, "seconds", path));

@@ -76,13 +76,14 @@ class HalfspaceTracer {
         if (counted) Deposit(z, 0, w.z, weight, tally.reflecting);
         weight *= FresnelDielectric(w.z, def_.eta);  // from inside: cos_i < 0 against the outward normal
         if (weight <= 0) return;
-        // The rest of this flight is not tallied: light whose last
+        // The rest of this flight is not tallied (unless def_.reflected): light whose last
         // interaction before the camera-side event is the reflection is the
         // integrators' surface branch (vrl: an HG ray to the surface, then
         // path tracing), which renders it exactly. The gain counts what
         // reflection adds to the volume-to-volume field only.
         w.z = -w.z;
         z = w.z * (length - t_hit);
+        if (counted && def_.reflected) Deposit(0, z, w.z, weight, tally.reflecting);
       } else {
         if (counted) Deposit(z, z_end, w.z, weight, tally.reflecting);
         z = z_end;

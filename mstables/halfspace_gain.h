@@ -15,11 +15,11 @@
 // S_eta) and, with the same random numbers, in an unbounded medium, where
 // the image rule's field S_image(z, mu) = S(z, mu) - S(-2 z_b - z, -mu) is
 // read off (z_b = 2 D, the rule with A = 1 that the halfspace lookups use).
-// Flights that start at a reflection are not tallied: light whose last
-// interaction before the camera-side event is the boundary is the
-// integrators' surface branch, rendered exactly, so S_eta counts only the
-// volume-to-volume light. The gain G(z, mu) = S_eta / S_image multiplies the
-// image-corrected lookup.
+// Flights that start at a reflection are not tallied (unless `reflected`):
+// light whose last interaction before the camera-side event is the boundary
+// is vrl_ms's surface branch, rendered exactly, so S_eta counts only the
+// volume-to-volume light. upbp_ms has no such branch and tallies them. The gain G(z, mu) = S_eta / S_image
+// multiplies the image-corrected lookup.
 //
 // It is exact for the geometry it was traced in (a wide slab lit and seen
 // at normal incidence, up to the table's own discretisation) and an
@@ -42,6 +42,10 @@ struct HalfspaceGainDefinition {
   int n_mu = 16;       // uniform in mu in [-1, 1]
   int64_t photons = int64_t(1) << 18;
   uint64_t seed = 1;
+  // Also tally the flights that start at a reflection (light whose last
+  // interaction before the camera-side event is the boundary), for table
+  // methods without a surface branch that renders them (upbp_ms).
+  bool reflected = false;
 };
 
 class HalfspaceGain {

@@ -6,8 +6,9 @@
 //             +z, unit weight after the event (P_m);
 //   kSegment: a semi-infinite ray of unit power from the origin along +z,
 //             attenuated as exp(-s), scattering along its length (R_m).
-// Lookups rescale to sigma_t: S(x) = sigma_t^2 S^(sigma_t x) for the point
-// source, sigma_t S^(sigma_t x) per unit power for the segment source.
+// Lookups rescale to sigma_t: S(x) = sigma_t^3 S^(sigma_t x) for both
+// sources of unit power (radiance scales as sigma_t^2, S = sigma_s times the
+// in-scattered radiance adds one more factor).
 #pragma once
 
 #include <cstdint>

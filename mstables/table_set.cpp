@@ -124,16 +124,19 @@ void TableSet::BuildGains(const Scene& scene, int medium_index, const TableOptio
   for (double eta : BoundaryIors(scene, medium_index)) {
     std::array<std::shared_ptr<const HalfspaceGain>, 3> per_channel;
     for (int c = 0; c < 3; ++c) {
-      const MsTable* segment = tables.segment[size_t(c)].get();
-      if (!segment) continue;
+      // The channel's albedo and extent, from whichever table the job reads (both share them).
+      const MsTable* table =
+          tables.segment[size_t(c)] ? tables.segment[size_t(c)].get() : tables.point[size_t(c)].get();
+      if (!table) continue;
       HalfspaceGainDefinition def;
-      def.albedo = segment->definition().albedo;
+      def.albedo = table->definition().albedo;
       def.g = medium.g;
       def.min_order = options.min_order;
       def.eta = eta;
-      def.extent = segment->definition().grid.extent;
+      def.extent = table->definition().grid.extent;
       def.photons = options.photons;
       def.seed = options.seed;
+      def.reflected = options.gains_reflected;
       auto& slot = cache[GainKey{def.albedo, def.g, eta, def.extent}];
       if (!slot) {
         bool built = false;

@@ -32,6 +32,9 @@ struct TableOptions {
   // ms_boundary = halfspace: the half-space gains of each medium's boundary
   // IORs (halfspace_gain.h), traced with as many photons as a table.
   bool halfspace_gains = false;
+  // ... tallying light reflected at the boundary before the camera-side
+  // event too (HalfspaceGainDefinition::reflected).
+  bool gains_reflected = false;
   // Which sources the job's integrator looks up (vrl_ms: segment tables only).
   bool point_tables = true, segment_tables = true;
 };

@@ -10,7 +10,19 @@ namespace haze {
 
 namespace {
 constexpr double kFarRoulette = 8;
+
+// The image of the source at p with axis w: mirrored across the plane
+// through b.p + z_b n with normal n (outward).
+void MirrorSource(const Vec3& p, const Vec3& w, const BoundaryPoint& b, double z_b, Vec3* p_image,
+                  Vec3* w_image) {
+  const Vec3& n = b.n;
+  const double h = Dot(p - b.p, n) - z_b;  // signed height of the source over that plane
+  *p_image = p - n * (2 * h);
+  *w_image = w - n * (2 * Dot(w, n));
+}
 }  // namespace
+
+const BoundaryModel LookupBoundary::kUnboundedModel{};
 
 MsBoundary ParseMsBoundary(const std::string& name) {
   if (name == "none") return MsBoundary::kNone;
@@ -120,10 +132,8 @@ double BoundedSegmentLookup(const MsTable& table, double sigma_t, const Vec3& p,
                             const Vec3& x, const Vec3& w_o, MsBoundary mode, const BoundaryPoint& b,
                             const BoundaryModel& model, int c, double u_far) {
   if (mode == MsBoundary::kNone) return table.LookupSegment(p, w, length, sigma_t, x, w_o);
-  // Mirror across the plane through b.p + z_b n with normal n (outward).
-  const Vec3& n = b.n;
-  const double h = Dot(p - b.p, n) - model.z_b[c];  // signed height of the source over that plane
-  const Vec3 p_image = p - n * (2 * h), w_image = w - n * (2 * Dot(w, n));
+  Vec3 p_image, w_image;
+  MirrorSource(p, w, b, model.z_b[c], &p_image, &w_image);
   double s = table.Lookup(p, w, sigma_t, x, w_o) - table.Lookup(p_image, w_image, sigma_t, x, w_o);
   // The far ends (MsTable::LookupSegment's linearity) weigh exp(-sigma_t
   // length): taken with probability q = min(1, 8 exp(-sigma_t length)) and
@@ -136,7 +146,28 @@ double BoundedSegmentLookup(const MsTable& table, double sigma_t, const Vec3& p,
          (table.Lookup(p + w * length, w, sigma_t, x, w_o) -
           table.Lookup(p_image + w_image * length, w_image, sigma_t, x, w_o));
   if (const HalfspaceGain* gain = model.gain[size_t(c)])
-    s *= gain->Evaluate(sigma_t * b.distance, -Dot(w_o, n));
+    s *= gain->Evaluate(sigma_t * b.distance, -Dot(w_o, b.n));
+  return s;
+}
+
+LookupBoundary BoundaryForLookup(const MsBoundaryContext& ctx, const SourcePlane* plane,
+                                 const SegmentBoundaries* segment, const Vec3& x, double t) {
+  LookupBoundary out;
+  if (ctx.mode == MsBoundary::kNone || !BoundaryFor(ctx, plane, segment, x, t, &out.point)) return out;
+  out.mode = ctx.mode;
+  out.model = &ctx.shapes[size_t(out.point.shape)];
+  return out;
+}
+
+double BoundedPointLookup(const MsTable& table, double sigma_t, const Vec3& p, const Vec3& w, const Vec3& x,
+                          const Vec3& w_o, MsBoundary mode, const BoundaryPoint& b,
+                          const BoundaryModel& model, int c) {
+  if (mode == MsBoundary::kNone) return table.Lookup(p, w, sigma_t, x, w_o);
+  Vec3 p_image, w_image;
+  MirrorSource(p, w, b, model.z_b[c], &p_image, &w_image);
+  double s = table.Lookup(p, w, sigma_t, x, w_o) - table.Lookup(p_image, w_image, sigma_t, x, w_o);
+  if (const HalfspaceGain* gain = model.gain[size_t(c)])
+    s *= gain->Evaluate(sigma_t * b.distance, -Dot(w_o, b.n));
   return s;
 }
 

@@ -106,6 +106,18 @@ struct SourcePlane {
 bool BoundaryFor(const MsBoundaryContext& ctx, const SourcePlane* plane, const SegmentBoundaries* segment,
                  const Vec3& x, double t, BoundaryPoint* b);
 
+/// What one lookup at x = o + t d corrects for: BoundaryFor's point and
+/// the model of its shape, or mode none (the context's mode is none, or x
+/// has no boundary).
+struct LookupBoundary {
+  MsBoundary mode = MsBoundary::kNone;
+  BoundaryPoint point;
+  const BoundaryModel* model = &kUnboundedModel;  // its shape's model (unread with mode none)
+  static const BoundaryModel kUnboundedModel;
+};
+LookupBoundary BoundaryForLookup(const MsBoundaryContext& ctx, const SourcePlane* plane,
+                                 const SegmentBoundaries* segment, const Vec3& x, double t);
+
 /// The context of medium `medium` of `scene` for `mode`; halfspace needs
 /// `tables` built with TableOptions::halfspace_gains (throws
 /// std::invalid_argument if a dielectric boundary's gain is missing).
@@ -121,5 +133,15 @@ MsBoundaryContext MakeBoundaryContext(const Scene& scene, int medium, MsBoundary
 double BoundedSegmentLookup(const MsTable& table, double sigma_t, const Vec3& p, const Vec3& w, double length,
                             const Vec3& x, const Vec3& w_o, MsBoundary mode, const BoundaryPoint& b,
                             const BoundaryModel& model, int c, double u_far);
+
+/// The point-source lookup (point tables) of a source at p with axis w
+/// (the photon's arrival direction), at x toward w_o, corrected by `mode`
+/// as above: the image source is p and w mirrored across the extrapolated
+/// plane. The half-space gain was traced for the segment source; applied
+/// to a point source it is an approximation (the same depth and angle
+/// profile, a source of different shape).
+double BoundedPointLookup(const MsTable& table, double sigma_t, const Vec3& p, const Vec3& w, const Vec3& x,
+                          const Vec3& w_o, MsBoundary mode, const BoundaryPoint& b,
+                          const BoundaryModel& model, int c);
 
 }  // namespace haze

@@ -64,11 +64,14 @@ constexpr uint64_t kLightStreamBit = uint64_t(1) << 62;
 constexpr int kPathsPerChunk = 256;
 constexpr int kMaxChunksPerBeam = 16;
 
-SubpathSampler::Options SamplerOptions(const RenderSettings& settings, const IntegratorParams& params) {
+SubpathSampler::Options SamplerOptions(const RenderSettings& settings, const IntegratorParams& params,
+                                       bool tables) {
   SubpathSampler::Options o;
   o.max_depth = params.Int("max_depth");
   o.rr_depth = params.Int("rr_depth");
   o.max_order = settings.max_order;
+  // upbp_ms: subpaths need no order beyond m - 1 (the tables carry the rest).
+  if (tables && o.max_order < 0) o.max_order = params.Int("ms_order") - 1;
   o.short_photon_beams = params.Choice("photon_beams") == "short";
   o.short_query_beams = params.Choice("query_beams") == "short";
   return o;
@@ -141,7 +144,7 @@ std::vector<std::string> UpbpIntegrator::DebugLayers() {
 }
 
 UpbpIntegrator::UpbpIntegrator(const Scene& scene, const RenderSettings& settings,
-                               const IntegratorParams& params)
+                               const IntegratorParams& params, bool tables)
     : Integrator(scene, settings),
       max_depth_(params.Int("max_depth")),
       radius_alpha_(params.Real("radius_alpha")),
@@ -149,7 +152,7 @@ UpbpIntegrator::UpbpIntegrator(const Scene& scene, const RenderSettings& setting
       short_query_beams_(params.Choice("query_beams") == "short"),
       debug_layers_(params.Bool("debug_layers")),
       scene_radius_(scene.BoundingRadius()),
-      sampler_(scene, SamplerOptions(settings, params)) {
+      sampler_(scene, SamplerOptions(settings, params, tables)) {
   if (scene.camera.type != Camera::Type::kPerspective)
     throw std::invalid_argument("upbp: only perspective cameras are supported (scene " + scene.file + ")");
   for (const Light& light : scene.lights)
@@ -173,6 +176,7 @@ UpbpIntegrator::UpbpIntegrator(const Scene& scene, const RenderSettings& setting
   light_paths_ = params.Int("light_paths") > 0 ? params.Int("light_paths") : settings.layout.num_pixels();
   beam_paths_ = params.Int("beam_paths") > 0 ? std::min(params.Int("beam_paths"), light_paths_)
                                              : std::max(1, light_paths_ / 8);
+  if (tables) SetUpTables(params);
 }
 
 std::unique_ptr<PassState> UpbpIntegrator::CreatePassState() const {
@@ -188,6 +192,7 @@ void UpbpIntegrator::TraceLightChunk(int64_t pass, int chunk, UpbpPassState& s) 
   c.pieces.clear();
   c.piece_path.clear();
   c.splats.clear();
+  c.ms_sources.clear();
   std::vector<Vertex> path;
   std::vector<WalkPiece> pieces;
   const bool want_pieces = estimators_ & upbp::kBb1d;
@@ -204,6 +209,7 @@ void UpbpIntegrator::TraceLightChunk(int64_t pass, int chunk, UpbpPassState& s) 
       c.piece_path.push_back(uint32_t(p));
     }
     if (estimators_ & upbp::kBpt) LightTrace(s.mis, path.data(), n, c.splats, mis);
+    if (ms_on_) AddMsSource(path.data(), n, c);
   }
 }
 
@@ -234,7 +240,10 @@ void UpbpIntegrator::LightPass(int64_t pass, PassState* state) const {
   s.vertex_path.clear();
   s.beams.clear();
   s.beam_path.clear();
+  s.ms_sources.resize(scene_.media.size());
+  for (auto& sources : s.ms_sources) sources.clear();
   for (const auto& c : s.chunks) {
+    for (const MsSource& source : c.ms_sources) s.ms_sources[size_t(source.medium)].push_back(source);
     const uint32_t offset = uint32_t(s.vertices.size());
     for (size_t k = 0; k < c.path_begin.size(); ++k) {
       s.path_begin.push_back(offset + c.path_begin[k]);
@@ -310,20 +319,28 @@ void UpbpIntegrator::BuildSearchStructures(UpbpPassState& s) const {
                    Bytes(s.medium_positions) + Bytes(s.surface_positions) + Bytes(s.beam_chunks) +
                    s.medium_grid.MemoryBytes() + s.surface_grid.MemoryBytes() + s.photon_bvh.MemoryBytes() +
                    s.beam_bvh.MemoryBytes();
+  size_t ms_sources = 0;
+  for (const auto& sources : s.ms_sources) {
+    s.memory_bytes += Bytes(sources);
+    ms_sources += sources.size();
+  }
   for (const auto& c : s.chunks)
-    s.memory_bytes +=
-        Bytes(c.vertices) + Bytes(c.path_begin) + Bytes(c.pieces) + Bytes(c.piece_path) + Bytes(c.splats);
+    s.memory_bytes += Bytes(c.vertices) + Bytes(c.path_begin) + Bytes(c.pieces) + Bytes(c.piece_path) +
+                      Bytes(c.splats) + Bytes(c.ms_sources);
   RaiseTo(peak_bytes_, s.memory_bytes);
   RaiseTo(peak_photons_, s.medium_photons.size() + s.surface_photons.size());
   RaiseTo(peak_beams_, s.beam_chunks.empty() ? 0 : s.beams.size());
+  RaiseTo(peak_ms_sources_, ms_sources);
 }
 
 nlohmann::json UpbpIntegrator::Stats() const {
-  return {{"peak_pass_bytes", peak_bytes_.load()},
-          {"peak_photon_points", peak_photons_.load()},
-          {"peak_photon_beams", peak_beams_.load()},
-          {"light_paths", light_paths_},
-          {"beam_paths", beam_paths_}};
+  nlohmann::json stats = {{"peak_pass_bytes", peak_bytes_.load()},
+                          {"peak_photon_points", peak_photons_.load()},
+                          {"peak_photon_beams", peak_beams_.load()},
+                          {"light_paths", light_paths_},
+                          {"beam_paths", beam_paths_}};
+  if (tables_) stats["peak_ms_sources"] = peak_ms_sources_.load();
+  return stats;
 }
 
 void UpbpIntegrator::FinishPass(int64_t, PassState* state, PassImage& image) const {

@@ -1,6 +1,8 @@
-// upbp: unified points, beams and paths (Krivanek et al. 2014). Parameters
-// and the method are documented at the top of upbp.cpp; the extended MIS in
-// upbp_mis.h.
+// upbp: unified points, beams and paths (Krivanek et al. 2014); upbp_ms: the
+// same class in tables mode (UPBP for orders < m, point tables sourced at the
+// light paths' first medium events for >= m). Parameters and the method are
+// documented at the top of upbp.cpp (tables mode: upbp_ms.cpp); the extended
+// MIS in upbp_mis.h.
 #pragma once
 
 #include <atomic>
@@ -12,8 +14,23 @@
 #include "integrators/upbp/box_bvh.h"
 #include "integrators/upbp/point_grid.h"
 #include "integrators/upbp/upbp_mis.h"
+#include "integrators/upbp/upbp_ms_gather.h"
 
 namespace haze {
+
+/// upbp_ms: a point-table source, the first medium event of a light path:
+/// where, the direction the photon arrived in, its throughput after the
+/// event (the light path's vertex beta), and its medium. `entry`: the
+/// surface point where the photon's last straight flight began (entering
+/// the medium, or reflected inside it), the normal there pointing out of
+/// the medium, its shape (-1: none, e.g. a light inside the medium): the
+/// boundary plane of the source's lookups, as for vrl_ms's segments.
+struct MsSource {
+  Vec3 p, w;
+  RGB power;
+  int medium = -1;
+  SourcePlane entry;
+};
 
 /// What one pass's light paths leave for the gather: their vertices (for
 /// connections and as photon points), their medium pieces (photon beams),
@@ -29,6 +46,7 @@ struct UpbpPassState final : PassState {
       RGB value;
     };
     std::vector<Splat> splats;
+    std::vector<MsSource> ms_sources;  // upbp_ms: in path order
   };
   std::vector<Chunk> chunks;
   // Concatenated in chunk order (independent of the thread count).
@@ -46,6 +64,7 @@ struct UpbpPassState final : PassState {
     float t0, t1;
   };
   std::vector<BeamChunk> beam_chunks;
+  std::vector<std::vector<MsSource>> ms_sources;  // upbp_ms: per medium, in path order
   PointGrid medium_grid, surface_grid;
   BoxBvh photon_bvh, beam_bvh;
   // This pass's radii (progressive reduction) and MIS factors.
@@ -56,8 +75,13 @@ struct UpbpPassState final : PassState {
 
 class UpbpIntegrator final : public Integrator {
  public:
-  UpbpIntegrator(const Scene& scene, const RenderSettings& settings, const IntegratorParams& params);
+  /// tables: upbp_ms (needs settings.tables with point tables for params'
+  /// ms_order, and a layout with the "ms" layer).
+  UpbpIntegrator(const Scene& scene, const RenderSettings& settings, const IntegratorParams& params,
+                 bool tables = false);
   static std::vector<ParamSpec> Params();
+  /// upbp_ms: Params() plus the table part's own.
+  static std::vector<ParamSpec> MsParams();
   /// The debug layers' names, one per estimator ("upbp.bpt", ...).
   static std::vector<std::string> DebugLayers();
 
@@ -93,6 +117,13 @@ class UpbpIntegrator final : public Integrator {
                   std::vector<UpbpPassState::Chunk::Splat>& out, MisScratch& scratch) const;
   void MergePoints(int pixel, const UpbpPassState& s, CameraScratch& scratch, PassImage& image) const;
   void MergeQueryBeams(int pixel, const UpbpPassState& s, CameraScratch& scratch, PassImage& image) const;
+  // upbp_ms (upbp_ms.cpp): the table part's set-up, sources and camera side.
+  void SetUpTables(const IntegratorParams& params);
+  void AddMsSource(const Vertex* path, int n, UpbpPassState::Chunk& chunk) const;
+  void GatherTables(int pixel, const UpbpPassState& s, CameraScratch& scratch, Rng& rng,
+                    PassImage& image) const;
+  /// Within the order range, and below m in tables mode (the tables carry the rest).
+  bool InRange(int order) const { return OrderInRange(order) && order < order_end_; }
 
   /// Light path `path`'s vertices (and their count).
   const Vertex* LightPath(const UpbpPassState& s, uint32_t path, int* count = nullptr) const;
@@ -109,8 +140,14 @@ class UpbpIntegrator final : public Integrator {
   bool debug_layers_;
   double scene_radius_;
   SubpathSampler sampler_;
+  bool tables_ = false;                    // upbp_ms
+  bool ms_on_ = false;                     // the order range covers the table part (orders >= m)
+  int ms_order_ = 0;                       // m
+  int ms_sources_ = 0;                     // sources each camera segment gathers
+  int order_end_ = 1 << 30;                // orders >= this are not UPBP's (m in tables mode)
+  std::vector<MsMediumTables> ms_tables_;  // per medium
   // Peaks over the passes so far (passes may overlap: atomics).
-  mutable std::atomic<uint64_t> peak_bytes_{0}, peak_photons_{0}, peak_beams_{0};
+  mutable std::atomic<uint64_t> peak_bytes_{0}, peak_photons_{0}, peak_beams_{0}, peak_ms_sources_{0};
 };
 
 }  // namespace haze

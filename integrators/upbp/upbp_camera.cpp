@@ -94,10 +94,12 @@ void UpbpIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, con
   const Ray ray = scene_.camera.GenerateRay(x + rng.Uniform(), y + rng.Uniform());
   scratch.pieces.clear();
   const bool beams = estimators_ & (upbp::kPb2d | upbp::kBb1d);
-  sampler_.CameraSubpath(ray, rng, scratch.camera, beams ? &scratch.pieces : nullptr);
+  sampler_.CameraSubpath(ray, rng, scratch.camera, beams || ms_on_ ? &scratch.pieces : nullptr);
   if (estimators_ & upbp::kBpt) Connect(pixel, s, uint32_t(pixel % light_paths_), scratch, rng, image);
   if (estimators_ & (upbp::kSurf | upbp::kPp3d)) MergePoints(pixel, s, scratch, image);
   if (beams) MergeQueryBeams(pixel, s, scratch, image);
+  // Last: its random numbers leave the order layers below m bitwise upbp's.
+  if (ms_on_) GatherTables(pixel, s, scratch, rng, image);
 }
 
 void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_path, CameraScratch& scratch,
@@ -116,7 +118,7 @@ void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_p
         // The camera subpath reached an emitter.
         if (pt.type != Vertex::Type::kSurface) continue;
         const Shape& shape = scene_.shapes[size_t(pt.shape)];
-        if (shape.emission.IsBlack() || !OrderInRange(pt.order)) continue;
+        if (shape.emission.IsBlack() || !InRange(pt.order)) continue;
         const RGB value = pt.beta * AreaLightEmitted(shape, pt.n, Normalize(pt_minus.p - pt.p));
         if (value.IsBlack()) continue;
         AssemblePath(nullptr, 0, cam.data(), t, 0, m.mis, m.pos);
@@ -136,7 +138,7 @@ void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_p
       int order = 0;
       if (s_count == 1) {
         // Next-event estimation from the camera vertex.
-        if (!OrderInRange(pt.order)) continue;
+        if (!InRange(pt.order)) continue;
         value = sampler_.NextEvent(pt, pt_minus, rng, &sampled, &conn);
         order = pt.order;
         qs = &sampled;
@@ -149,7 +151,7 @@ void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_p
         if (dist == 0) continue;
         const Vec3 w = d / dist;  // from the light side toward the camera side
         order = qs->order + pt.order;
-        if (!OrderInRange(order)) continue;
+        if (!InRange(order)) continue;
         const RGB fl = sampler_.Scatter(*qs, *qs_minus, w) * (qs->oriented() ? std::abs(Dot(w, qs->n)) : 1.0);
         const RGB fc = sampler_.Scatter(pt, pt_minus, -w) * (pt.oriented() ? std::abs(Dot(w, pt.n)) : 1.0);
         if (fl.IsBlack() || fc.IsBlack()) continue;
@@ -185,7 +187,7 @@ void UpbpIntegrator::LightTrace(const upbp::MisSettings& settings, const Vertex*
   camera.pdf_fwd = 1;
   for (int s = 1; s <= num_light && s - 1 <= max_depth_; ++s) {
     const Vertex& qs = lig[s - 1];
-    if (!OrderInRange(qs.order)) continue;
+    if (!InRange(qs.order)) continue;
     Camera::Connection c;
     SubpathSampler::ConnectionDensities conn;
     const RGB value = sampler_.CameraConnection(lig, s, &c, &conn) / double(light_paths_);
@@ -221,7 +223,7 @@ void UpbpIntegrator::MergePoints(int pixel, const UpbpPassState& s, CameraScratc
       const int i = int(&lv - lig);
       if (i + k - 1 > max_depth_) return;
       const int order = lv.order + c_prev.order;
-      if (!OrderInRange(order)) return;
+      if (!InRange(order)) return;
       const Vertex& l_prev = lig[i - 1];
       const Vec3 w_light = Normalize(lv.p - l_prev.p);  // direction of travel into the photon
       const RGB f =
@@ -290,7 +292,7 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
         const int i = int(&lv - lig);
         if (i + v > max_depth_) return;
         const int order = lv.order + cv.order;
-        if (!OrderInRange(order)) return;
+        if (!InRange(order)) return;
         const Vertex& l_prev = lig[i - 1];
         const Vec3 w_light = Normalize(lv.p - l_prev.p);
         const PieceFlight fl = query_flight(t);
@@ -337,7 +339,7 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
         const int vl = b.vertex;
         if (vl + v + 1 > max_depth_) return;
         const int order = lig[vl].order + 1 + cv.order;
-        if (!OrderInRange(order)) return;
+        if (!InRange(order)) return;
         const double sin_theta = std::sqrt(sin2);
         const PieceFlight fb = AtDistance(b, medium, tl, short_photon_beams_, short_query_beams_);
         const PieceFlight fq = query_flight(tc);

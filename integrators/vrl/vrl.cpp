@@ -434,7 +434,7 @@ void VrlIntegrator::GatherSegment(const Walk& w, double tmax, int pixel, Rng& rn
   const uint64_t key = rng.NextU64();
   if (vrls.empty()) return;
   const int medium_index = w.stack.Current();
-  const MsSegmentTables* ms =
+  const MsMediumTables* ms =
       ms_on_ && ms_tables_[size_t(medium_index)].any() ? &ms_tables_[size_t(medium_index)] : nullptr;
   RGB ms_sum;
   SegmentBoundaries boundaries;  // prepared at the first table sample that needs it (meshes only)

@@ -106,7 +106,7 @@ class VrlIntegrator : public Integrator {
   bool ms_on_ = false;                      // the order range covers the table part (orders >= m)
   int ms_order_ = 0;                        // m
   int ms_samples_ = 1;                      // samples of the table part per (camera segment, k = 0 VRL)
-  std::vector<MsSegmentTables> ms_tables_;  // per medium
+  std::vector<MsMediumTables> ms_tables_;  // per medium
   Vec3 scene_center_;
   double scene_radius_;
   std::vector<MediumStack> light_stacks_;  // delta lights: the media around their origin

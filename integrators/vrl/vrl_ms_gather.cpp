@@ -1,43 +1,12 @@
 #include "integrators/vrl/vrl_ms_gather.h"
 
 #include <cmath>
-#include <stdexcept>
-#include <string>
 
 #include "integrators/vrl/vrl_sampling.h"
-#include "mstables/table_set.h"
 
 namespace haze {
 
-std::vector<MsSegmentTables> CollectSegmentTables(const Scene& scene, const TableSet& tables, int m,
-                                                  MsBoundary boundary) {
-  std::vector<MsSegmentTables> out(scene.media.size());
-  for (size_t i = 0; i < scene.media.size(); ++i) {
-    const Medium& medium = scene.media[i];
-    MsSegmentTables& t = out[i];
-    t.sigma_t = medium.sigma_t;
-    for (int c = 0; c < 3; ++c) {
-      const MsTable* table = tables.ForMedium(int(i)).segment[size_t(c)].get();
-      if (table && (table->definition().source != SourceType::kSegment || table->definition().min_order != m))
-        throw std::invalid_argument("vrl_ms: the table of medium \"" + medium.name + "\" channel " +
-                                    std::to_string(c) + " is not a segment table of order " +
-                                    std::to_string(m));
-      if (!table && medium.sigma_s[c] > 0)
-        throw std::invalid_argument("vrl_ms: no segment table for medium \"" + medium.name + "\" channel " +
-                                    std::to_string(c));
-      t.table[size_t(c)] = table;
-    }
-    t.shared = t.table[0] == t.table[1] && t.table[0] == t.table[2] && medium.sigma_t.IsGray();
-    if (t.any())
-      t.boundary = MakeBoundaryContext(scene, int(i),
-                                       int(i) == scene.camera_medium ? MsBoundary::kNone : boundary, &tables);
-  }
-  return out;
-}
-
 namespace {
-const BoundaryModel kUnbounded{};  // read only with MsBoundary::kNone: never used
-
 // Parameter on the line p + v w of its closest approach to the line o + t d;
 // NaN for (nearly) parallel lines.
 double ClosestOnSegmentLine(const Vec3& p, const Vec3& w, const Vec3& o, const Vec3& d) {
@@ -49,7 +18,7 @@ double ClosestOnSegmentLine(const Vec3& p, const Vec3& w, const Vec3& o, const V
 }
 }  // namespace
 
-RGB EstimateMsSegment(const MsSegmentTables& tables, const Vec3& p, const Vec3& w, double chord,
+RGB EstimateMsSegment(const MsMediumTables& tables, const Vec3& p, const Vec3& w, double chord,
                       const RGB& power, const Vec3& o, const Vec3& d, double tmax, double u_pick, double u_t,
                       double u_far, const SegmentBoundaries* boundaries, const SourcePlane* plane) {
   // The integrand is Tr(t) (steep over a mean free path from the ray's
@@ -76,26 +45,10 @@ RGB EstimateMsSegment(const MsSegmentTables& tables, const Vec3& p, const Vec3& 
       ((use[0] ? ex.Pdf(t) : 0.0) + (use[1] ? eq_start.Pdf(t) : 0.0) + (use[2] ? eq_near.Pdf(t) : 0.0)) / n;
   if (!(pdf > 0)) return RGB(0);
   const Vec3 x = o + d * t;
-  const MsBoundaryContext& bc = tables.boundary;
-  BoundaryPoint b;
-  const MsBoundary mode = bc.mode != MsBoundary::kNone && BoundaryFor(bc, plane, boundaries, x, t, &b)
-                              ? bc.mode
-                              : MsBoundary::kNone;
-  const BoundaryModel& model = mode == MsBoundary::kNone ? kUnbounded : bc.shapes[size_t(b.shape)];
-  RGB s;
-  if (tables.shared) {
-    const double sigma = tables.sigma_t[0];
-    s = RGB(BoundedSegmentLookup(*tables.table[0], sigma, p, w, chord, x, -d, mode, b, model, 0, u_far) *
-            std::exp(-sigma * t));
-  } else {
-    for (int c = 0; c < 3; ++c) {
-      const MsTable* table = tables.table[size_t(c)];
-      const double sigma = tables.sigma_t[c];
-      s[c] = table ? BoundedSegmentLookup(*table, sigma, p, w, chord, x, -d, mode, b, model, c, u_far) *
-                         std::exp(-sigma * t)
-                   : 0.0;
-    }
-  }
+  const LookupBoundary b = BoundaryForLookup(tables.boundary, plane, boundaries, x, t);
+  const RGB s = AttenuatedLookups(tables, t, [&](const MsTable& table, double sigma, int c) {
+    return BoundedSegmentLookup(table, sigma, p, w, chord, x, -d, b.mode, b.point, *b.model, c, u_far);
+  });
   return s * power / pdf;
 }
 

@@ -3,33 +3,17 @@
 // onto a camera-ray segment, from the segment table R_m.
 #pragma once
 
-#include <array>
+#include <vector>
 
-#include "engine/core/rgb.h"
-#include "engine/scene/scene.h"
-#include "integrators/common/ms_boundary.h"
-#include "mstables/ms_table.h"
+#include "integrators/common/ms_tables.h"
 
 namespace haze {
 
-class TableSet;
-
-/// One medium's segment tables, per channel (null: the channel does not
-/// scatter), and its extinction. `shared`: one table and one sigma_t serve
-/// all channels (gray media), so a lookup is done once.
-struct MsSegmentTables {
-  std::array<const MsTable*, 3> table{};
-  RGB sigma_t;
-  bool shared = false;
-  MsBoundaryContext boundary;  // ms_boundary (none for the camera's medium: unbounded)
-  bool any() const { return table[0] || table[1] || table[2]; }
-};
-
-/// The tables of every medium of `scene` from `tables` (built for handover
-/// order m) with boundary handling `boundary`; throws std::invalid_argument
-/// if they are not segment tables of order m.
-std::vector<MsSegmentTables> CollectSegmentTables(const Scene& scene, const TableSet& tables, int m,
-                                                  MsBoundary boundary);
+/// The segment tables of every medium (CollectMsTables for vrl_ms).
+inline std::vector<MsMediumTables> CollectSegmentTables(const Scene& scene, const TableSet& tables, int m,
+                                                        MsBoundary boundary) {
+  return CollectMsTables(scene, tables, m, boundary, SourceType::kSegment, "vrl_ms");
+}
 
 /// Estimate of the 1D integral over t in [0, tmax) (tmax may be infinite) of
 ///   Tr(t) * S(o + t d, -d),
@@ -47,7 +31,7 @@ std::vector<MsSegmentTables> CollectSegmentTables(const Scene& scene, const Tabl
 /// plane: the source's own (`plane`, for a source starting at a surface),
 /// else the one nearest x from `boundaries` (the camera segment's prepared
 /// planes, meshes) or an exact query.
-RGB EstimateMsSegment(const MsSegmentTables& tables, const Vec3& p, const Vec3& w, double chord,
+RGB EstimateMsSegment(const MsMediumTables& tables, const Vec3& p, const Vec3& w, double chord,
                       const RGB& power, const Vec3& o, const Vec3& d, double tmax, double u_pick, double u_t,
                       double u_far = 0, const SegmentBoundaries* boundaries = nullptr,
                       const SourcePlane* plane = nullptr);

@@ -86,7 +86,7 @@ void BM_MsSegmentEstimate(benchmark::State& state) {
   const auto mode = static_cast<MsBoundary>(state.range(1));
   const bool own_plane = state.range(2) == 1;
   Fixture& f = Get(box);
-  const std::vector<MsSegmentTables> tables = CollectSegmentTables(*f.scene, *f.tables, 3, mode);
+  const std::vector<MsMediumTables> tables = CollectSegmentTables(*f.scene, *f.tables, 3, mode);
   // Sources entering at the top, camera segments from inner points.
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(0, 1);

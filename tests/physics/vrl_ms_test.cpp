@@ -240,8 +240,8 @@ class MsSegmentEstimator : public ::testing::Test {
     table_ = new MsTable(BuildTable(def));
   }
   static void TearDownTestSuite() { delete table_; }
-  static MsSegmentTables Tables(double sigma_t) {
-    MsSegmentTables t;
+  static MsMediumTables Tables(double sigma_t) {
+    MsMediumTables t;
     t.table = {table_, table_, table_};
     t.sigma_t = RGB(sigma_t);
     t.shared = true;
@@ -294,7 +294,7 @@ TEST_F(MsSegmentEstimator, FollowsTheSigmaTScalingLawAndIsLinearInPower) {
           << "sigma_t " << sigma << " sample " << i;
     }
     // Per channel: power (1, 2, 0.5); the per-channel path agrees with the shared one.
-    MsSegmentTables per_channel = Tables(1);
+    MsMediumTables per_channel = Tables(1);
     per_channel.shared = false;
     const RGB c = EstimateMsSegment(per_channel, p_, w_, chord_, RGB(1, 2, 0.5), o_, d_, tmax_, u_pick, u_t);
     EXPECT_NEAR(c[0], unit, 1e-12 * unit);
@@ -302,7 +302,7 @@ TEST_F(MsSegmentEstimator, FollowsTheSigmaTScalingLawAndIsLinearInPower) {
     EXPECT_NEAR(c[2], 0.5 * unit, 1e-12 * unit);
   }
   // A channel without a table (it does not scatter) adds nothing.
-  MsSegmentTables missing = Tables(1);
+  MsMediumTables missing = Tables(1);
   missing.shared = false;
   missing.table[2] = nullptr;
   EXPECT_EQ(EstimateMsSegment(missing, p_, w_, chord_, RGB(1), o_, d_, tmax_, 0.3, 0.4)[2], 0.0);
