@@ -44,9 +44,13 @@ T Field(const json& j, const char* key, const std::string& path) {
   if (!j.is_object() || !j.contains(key)) Fail(path, std::string("malformed gain file: no \"") + key + "\"");
   // An integer field must hold an integer: a float out of range would make
   // the conversion undefined.
-  if constexpr (std::is_integral_v<T>)
+  if constexpr (std::is_same_v<T, bool>) {
+    if (!j.at(key).is_boolean())
+      Fail(path, std::string("malformed gain file: \"") + key + "\" is not a boolean");
+  } else if constexpr (std::is_integral_v<T>) {
     if (!j.at(key).is_number_integer())
       Fail(path, std::string("malformed gain file: \"") + key + "\" is not an integer");
+  }
   try {
     return j.at(key).get<T>();
   } catch (const json::exception&) {

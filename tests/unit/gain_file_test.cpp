@@ -62,9 +62,34 @@ TEST(GainFile, RoundTripGivesIdenticalValues) {
   EXPECT_GT(spread, 0.05);
 }
 
+TEST(GainFile, ReflectedGainsRoundTripAndCountMoreLight) {
+  // upbp_ms's variant (flights from a reflection tallied too): a flag of the
+  // definition that survives the file, and more light near the boundary.
+  TempDir dir;
+  HalfspaceGainDefinition def = SmallGain();
+  def.reflected = true;
+  const HalfspaceGain gain(def), plain(SmallGain());
+  const std::string path = (dir.path() / "r.json").string();
+  WriteGainFile(path, gain);
+  const HalfspaceGain read = ReadGainFile(path);
+  EXPECT_TRUE(read.definition().reflected);
+  EXPECT_EQ(read.values(), gain.values());
+  EXPECT_EQ(GainKey(read.definition()), GainKey(def));
+  // Same random numbers, more tallies: never less, and more in the shallowest cells.
+  double shallow = 0, shallow_plain = 0;
+  for (size_t i = 0; i < gain.values().size(); ++i) {
+    EXPECT_GE(gain.values()[i], plain.values()[i] * (1 - 1e-6)) << "cell " << i;
+    if (i < size_t(def.n_mu)) {
+      shallow += gain.values()[i];
+      shallow_plain += plain.values()[i];
+    }
+  }
+  EXPECT_GT(shallow, 1.05 * shallow_plain);
+}
+
 TEST(GainFile, KeyChangesWithEveryDefiningField) {
   const HalfspaceGainDefinition base = SmallGain();
-  std::vector<HalfspaceGainDefinition> variants(9, base);
+  std::vector<HalfspaceGainDefinition> variants(10, base);
   variants[0].albedo = 0.91;
   variants[1].g = 0.31;
   variants[2].min_order = 4;
@@ -74,6 +99,7 @@ TEST(GainFile, KeyChangesWithEveryDefiningField) {
   variants[6].n_mu = 7;
   variants[7].photons = 8192;
   variants[8].seed = 2;
+  variants[9].reflected = true;
   for (const HalfspaceGainDefinition& v : variants) EXPECT_NE(GainKey(v), GainKey(base));
   HalfspaceGainDefinition negative_zero = base;
   negative_zero.g = 0;
@@ -179,13 +205,22 @@ TEST(GainCache, SecondTableSetLoadsItsGains) {
   options.grid.n_cos = 4;
   options.grid.n_phi = 2;
   TableCache cache(dir.str());
-  const TableSet first(*scene, options, cache), second(*scene, options, cache);
-  ASSERT_EQ(first.gain_records().size(), 1u);  // one gray medium, one IOR
-  ASSERT_EQ(second.gain_records().size(), 1u);
-  EXPECT_TRUE(first.gain_records()[0].built);
-  EXPECT_FALSE(second.gain_records()[0].built);
-  EXPECT_EQ(second.ForMedium(0).Gain(1.5, 0)->values(), first.ForMedium(0).Gain(1.5, 0)->values());
-  EXPECT_EQ(second.tables_loaded(), 1);
+  // vrl_ms's gains, then upbp_ms's (point tables, reflected flights tallied): each its own entry.
+  for (bool reflected : {false, true}) {
+    options.gains_reflected = reflected;
+    options.point_tables = reflected;
+    options.segment_tables = !reflected;
+    LogCapture log;
+    const TableSet first(*scene, options, cache), second(*scene, options, cache);
+    ASSERT_EQ(first.gain_records().size(), 1u);  // one gray medium, one IOR
+    ASSERT_EQ(second.gain_records().size(), 1u);
+    EXPECT_TRUE(first.gain_records()[0].built) << "reflected " << reflected;
+    EXPECT_FALSE(second.gain_records()[0].built) << "reflected " << reflected;
+    EXPECT_EQ(second.gain_records()[0].definition.reflected, reflected);
+    EXPECT_EQ(second.ForMedium(0).Gain(1.5, 0)->values(), first.ForMedium(0).Gain(1.5, 0)->values());
+    EXPECT_EQ(second.tables_loaded(), 1);
+    EXPECT_EQ(log.Text().find("bad gain"), std::string::npos) << log.Text();
+  }
 }
 
 }  // namespace
