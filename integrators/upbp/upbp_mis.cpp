@@ -121,7 +121,12 @@ double MisWeight(const MisVertex* path, int n, Technique t, const MisSettings& s
     rho *= Remap(path[s - 1].pl) / Remap(path[s - 1].pc);
     add_split(s, rho);
   }
-  return sum > 0 ? Heuristic(own, beta) / sum : 0;
+  // Deep in a dense medium the densities and beam ratios leave double's
+  // range (a long query beam's 1 / event density at exp(-700)): inf / inf.
+  // Such a path carries a transmittance of the same order, so dropping it
+  // loses nothing measurable, where a NaN would discard the whole sample.
+  const double w = sum > 0 ? Heuristic(own, beta) / sum : 0;
+  return std::isfinite(w) ? w : 0;
 }
 
 }  // namespace haze::upbp

@@ -2,8 +2,8 @@
 // albedo, g, optical thickness and boundary IOR, at grazing light and view,
 // at a tiny resolution. No NaN/Inf contribution (the film counts what it
 // would discard), no negative or non-finite pixel, no crash or hang (path
-// lengths are capped: this checks stability, not accuracy). vrl_ms builds
-// small tables (2^10 photons) for each albedo, g and extent.
+// lengths are capped: this checks stability, not accuracy). vrl_ms and
+// upbp_ms build small tables (2^10 photons) for each albedo, g and extent.
 #include <cmath>
 #include <map>
 #include <string>
@@ -42,21 +42,23 @@ std::string SlabScene(double albedo, double g, double thickness, double ior) {
 }
 
 TEST(Stability, NoNonFiniteOrNegativeRadianceAnywhereOnTheGrid) {
-  TempDir tables;  // vrl_ms: one small table per albedo, g and extent
+  TempDir tables;  // vrl_ms, upbp_ms: one small table per albedo, g and extent
   int renders = 0;
   for (double albedo : {0.01, 0.5, 0.999})
     for (double g : {-0.9, 0.0, 0.95})
       for (double thickness : {0.1, 10.0, 100.0})
         for (double ior : {1.0, 1.5, 2.4})
-          for (const std::string integrator : {"volpath", "lighttrace", "bdpt", "vrl", "vrl_ms"}) {
+          for (const std::string integrator :
+               {"volpath", "lighttrace", "bdpt", "vrl", "vrl_ms", "upbp", "upbp_ms"}) {
             const std::string what = integrator + " albedo " + std::to_string(albedo) + " g " +
                                      std::to_string(g) + " thickness " + std::to_string(thickness) + " ior " +
                                      std::to_string(ior);
             const std::string scene = SlabScene(albedo, g, thickness, ior);
             std::map<std::string, std::string> params{{"max_depth", "64"}};
             if (integrator == "vrl" || integrator == "vrl_ms") params["vrl_paths"] = "16";
+            if (integrator == "upbp" || integrator == "upbp_ms") params["light_paths"] = "64";
             Film film;
-            if (integrator == "vrl_ms") {
+            if (integrator == "vrl_ms" || integrator == "upbp_ms") {
               params["table_photons"] = "1024";
               film = RenderMs(scene, integrator, 16, params, 90, 3, tables.str()).film;
             } else {
@@ -90,7 +92,7 @@ TEST(Stability, NoNonFiniteOrNegativeRadianceAnywhereOnTheGrid) {
                     << " " << v.b;
               }
           }
-  EXPECT_EQ(renders, 405);
+  EXPECT_EQ(renders, 567);
 }
 
 }  // namespace
