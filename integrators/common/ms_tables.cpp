@@ -35,4 +35,16 @@ std::vector<MsMediumTables> CollectMsTables(const Scene& scene, const TableSet& 
   return out;
 }
 
+bool TablePartOn(const RenderSettings& settings, int m, const std::string& method) {
+  if (!settings.tables) throw std::invalid_argument(method + " needs the multiple-scattering tables");
+  if (!settings.layout.has_ms_layer())
+    throw std::invalid_argument(method + " needs a film layout with the ms layer");
+  const bool covers = settings.min_order <= m && settings.max_order < 0;
+  const bool below = settings.max_order >= 0 && settings.max_order < m;
+  if (!covers && !below)
+    throw std::invalid_argument(method + ": the order range must contain all orders >= ms_order (" +
+                                std::to_string(m) + ") or none of them");
+  return covers;
+}
+
 }  // namespace haze

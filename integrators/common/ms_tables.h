@@ -12,6 +12,7 @@
 #include "engine/core/rgb.h"
 #include "engine/scene/scene.h"
 #include "integrators/common/ms_boundary.h"
+#include "integrators/integrator.h"
 #include "mstables/ms_table.h"
 
 namespace haze {
@@ -36,6 +37,12 @@ struct MsMediumTables {
 std::vector<MsMediumTables> CollectMsTables(const Scene& scene, const TableSet& tables, int m,
                                             MsBoundary boundary, SourceType source,
                                             const std::string& method);
+
+/// A table method's preconditions for handover order m (throws
+/// std::invalid_argument naming `method`): the job has tables and the ms
+/// layer, and its order range holds all orders >= m or none of them (the
+/// table mixes them: it is on or off as a whole). Returns whether it is on.
+bool TablePartOn(const RenderSettings& settings, int m, const std::string& method);
 
 /// Per channel c with a table: lookup(table, sigma_t[c], c) * exp(-sigma_t[c]
 /// t), the source term at camera distance t attenuated back to the ray's

@@ -27,7 +27,6 @@
 // ms_boundary corrects each lookup for the boundary nearest x (default
 // halfspace). The camera's own medium is unbounded for the tables.
 #include <algorithm>
-#include <stdexcept>
 #include <string>
 
 #include "integrators/upbp/upbp.h"
@@ -52,16 +51,7 @@ void UpbpIntegrator::SetUpTables(const IntegratorParams& params) {
   ms_order_ = params.Int("ms_order");
   ms_sources_ = params.Int("ms_sources");
   order_end_ = ms_order_;
-  if (!settings_.tables) throw std::invalid_argument("upbp_ms needs the multiple-scattering tables");
-  if (!settings_.layout.has_ms_layer())
-    throw std::invalid_argument("upbp_ms needs a film layout with the ms layer");
-  // The table mixes all orders >= m: it is on or off as a whole.
-  const bool covers = settings_.min_order <= ms_order_ && settings_.max_order < 0;
-  const bool below = settings_.max_order >= 0 && settings_.max_order < ms_order_;
-  if (!covers && !below)
-    throw std::invalid_argument("upbp_ms: the order range must contain all orders >= ms_order (" +
-                                std::to_string(ms_order_) + ") or none of them");
-  ms_on_ = covers;
+  ms_on_ = TablePartOn(settings_, ms_order_, "upbp_ms");
   ms_tables_ =
       CollectPointTables(scene_, *settings_.tables, ms_order_, ParseMsBoundary(params.Choice("ms_boundary")));
 }

@@ -171,16 +171,7 @@ VrlIntegrator::VrlIntegrator(const Scene& scene, const RenderSettings& settings,
   tables_ = true;
   ms_order_ = params.Int("ms_order");
   ms_samples_ = params.Int("ms_samples");
-  if (!settings.tables) throw std::invalid_argument("vrl_ms needs the multiple-scattering tables");
-  if (!settings.layout.has_ms_layer())
-    throw std::invalid_argument("vrl_ms needs a film layout with the ms layer");
-  // The table mixes all orders >= m: it is on or off as a whole.
-  const bool covers = settings.min_order <= ms_order_ && settings.max_order < 0;
-  const bool below = settings.max_order >= 0 && settings.max_order < ms_order_;
-  if (!covers && !below)
-    throw std::invalid_argument("vrl_ms: the order range must contain all orders >= ms_order (" +
-                                std::to_string(ms_order_) + ") or none of them");
-  ms_on_ = covers;
+  ms_on_ = TablePartOn(settings, ms_order_, "vrl_ms");
   ms_tables_ =
       CollectSegmentTables(scene, *settings.tables, ms_order_, ParseMsBoundary(params.Choice("ms_boundary")));
 }
