@@ -255,19 +255,16 @@ std::map<std::string, Estimate> MsLayers(const std::string& scene, const std::st
   std::map<std::string, Estimate> out;
   constexpr int kSeeds = 8;
   for (const std::string mode : {"none", "image", "halfspace"}) {
-    double sum = 0, sum2 = 0;
+    SampleMean mean;
     for (int s = 0; s < kSeeds; ++s) {
       const MsRendered r = RenderMs(
           scene, "vrl_ms", 100, {{"ms_boundary", mode}, {"vrl_paths", "1024"}, {"table_photons", "262144"}},
           31 + uint64_t(s), 3, cache_dir, TableGrid());
       EXPECT_EQ(r.film.discarded(), 0);
-      const double v = ImageMean(r.film, r.film.layout().MsLayer(), 0).mean +
-                       (path_traced ? ImageMean(r.film, r.film.layout().OrderLayer(3), 0).mean : 0.0);
-      sum += v;
-      sum2 += v * v;
+      mean.Add(ImageMean(r.film, r.film.layout().MsLayer(), 0).mean +
+               (path_traced ? ImageMean(r.film, r.film.layout().OrderLayer(3), 0).mean : 0.0));
     }
-    const double mean = sum / kSeeds;
-    out[mode] = {mean, std::sqrt(std::max(0.0, (sum2 / kSeeds - mean * mean) / (kSeeds - 1)))};
+    out[mode] = mean.Get();
   }
   return out;
 }
@@ -325,18 +322,13 @@ TEST(MsBoundary, HalfspaceMsLayerMatchesVrlBehindGlass) {
   const std::string scene = Slab(0.9, 0.0, "glass");
   // vrl's orders >= 3 over 8 seeds (its pixels share light paths: the
   // error from the seeds' spread).
-  double sum = 0, sum2 = 0;
-  constexpr int kSeeds = 8;
-  for (int s = 0; s < kSeeds; ++s) {
+  SampleMean seeds;
+  for (int s = 0; s < 8; ++s) {
     const Rendered vrl =
         Render(scene, "vrl", 1600, {{"min_order", "3"}, {"vrl_paths", "256"}}, 50 + uint64_t(s));
-    const double v = ImageMean(vrl.film, 0, 0).mean;
-    sum += v;
-    sum2 += v * v;
+    seeds.Add(ImageMean(vrl.film, 0, 0).mean);
   }
-  Estimate ref;
-  ref.mean = sum / kSeeds;
-  ref.se = std::sqrt(std::max(0.0, (sum2 / kSeeds - ref.mean * ref.mean) / (kSeeds - 1)));
+  const Estimate ref = seeds.Get();
   const auto ms = MsLayers(scene, dir.str(), true);
   for (const auto& [mode, e] : ms)
     std::cout << "glass, albedo 0.9, g 0, " << mode << ": ms " << e.mean << " +- " << e.se << ", vrl "

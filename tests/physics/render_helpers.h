@@ -124,6 +124,25 @@ inline Estimate RegionMean(const Film& film, int layer, int channel, int x0, int
   return e;
 }
 
+/// Mean of independent estimates (one per seed, say) and its standard
+/// error from their spread: s / sqrt(n), s^2 the unbiased sample variance.
+class SampleMean {
+ public:
+  void Add(double v) {
+    sum_ += v;
+    sum2_ += v * v;
+    ++n_;
+  }
+  Estimate Get() const {
+    const double mean = sum_ / n_;
+    return {mean, n_ > 1 ? std::sqrt(std::max(0.0, (sum2_ / n_ - mean * mean) / (n_ - 1))) : 0.0};
+  }
+
+ private:
+  double sum_ = 0, sum2_ = 0;
+  int n_ = 0;
+};
+
 inline Estimate ImageMean(const Film& film, int layer, int channel) {
   return RegionMean(film, layer, channel, 0, 0, film.layout().width(), film.layout().height());
 }

@@ -132,16 +132,13 @@ std::string InfiniteMedium() {
 // (all pixels of a pass share its sources).
 Estimate SeedMean(const std::string& scene, const std::map<std::string, std::string>& params, int seeds,
                   int passes, const std::string& cache_dir) {
-  double sum = 0, sum2 = 0;
+  SampleMean mean;
   for (int s = 0; s < seeds; ++s) {
     const MsRendered r = RenderMs(scene, "upbp_ms", passes, params, 700 + uint64_t(s), 3, cache_dir);
     EXPECT_EQ(r.film.discarded(), 0);
-    const double v = ImageMean(r.film, r.film.layout().MsLayer(), 1).mean;
-    sum += v;
-    sum2 += v * v;
+    mean.Add(ImageMean(r.film, r.film.layout().MsLayer(), 1).mean);
   }
-  const double mean = sum / seeds;
-  return {mean, std::sqrt(std::max(0.0, (sum2 / seeds - mean * mean) / (seeds - 1)) / seeds)};
+  return mean.Get();
 }
 
 TEST(UpbpMs, MsLayerMatchesVolPathOrdersAboveMInAnInfiniteMedium) {
@@ -200,18 +197,15 @@ OrdersAboveTwo OrdersAboveTwoOnTheSphere(double radius_mfp, bool glass, const st
   const Rendered vp = Render(scene, "volpath", 6000, {}, 810);
   const int l3 = vp.film.layout().OrderLayer(3);
   out.volpath = RegionMean(vp.film, l3, 1, 6, 6, 10, 10);
-  constexpr int kSeeds = 8;
-  double sum = 0, sum2 = 0;
+  constexpr int kSeeds = 16;
+  SampleMean mean;
   for (int s = 0; s < kSeeds; ++s) {
     const MsRendered r =
-        RenderMs(scene, "upbp_ms", 16, With(kSmallRadii, {{"ms_order", "3"}, {"table_photons", "262144"}}),
+        RenderMs(scene, "upbp_ms", 256, With(kSmallRadii, {{"ms_order", "3"}, {"table_photons", "262144"}}),
                  820 + uint64_t(s), 3, cache_dir, TableGrid());
-    const double v = RegionMean(r.film, r.film.layout().MsLayer(), 1, 6, 6, 10, 10).mean;
-    sum += v;
-    sum2 += v * v;
+    mean.Add(RegionMean(r.film, r.film.layout().MsLayer(), 1, 6, 6, 10, 10).mean);
   }
-  out.upbp_ms.mean = sum / kSeeds;
-  out.upbp_ms.se = std::sqrt(std::max(0.0, (sum2 / kSeeds - Sqr(out.upbp_ms.mean)) / (kSeeds - 1)) / kSeeds);
+  out.upbp_ms = mean.Get();
   std::cout << (glass ? "glass" : "index-matched") << " sphere of radius " << radius_mfp << " mfp, "
             << "orders >= 3: upbp_ms " << out.upbp_ms.mean << " +- " << out.upbp_ms.se << ", volpath "
             << out.volpath.mean << " +- " << out.volpath.se << ", bias " << 100 * out.RelativeBias() << " +- "
@@ -229,7 +223,7 @@ TEST(UpbpMs, OrdersAboveTwoMatchVolPathOnAThickSphereAndTheBiasGrowsWhenThin) {
   TempDir dir;
   const OrdersAboveTwo thick = OrdersAboveTwoOnTheSphere(20, false, dir.str());
   const OrdersAboveTwo thin = OrdersAboveTwoOnTheSphere(5, false, dir.str());
-  EXPECT_LT(thick.RelativeError(), 0.03) << "too noisy to be a test";
+  EXPECT_LT(thick.RelativeError(), 0.02) << "too noisy to be a test";
   EXPECT_LT(std::abs(thick.RelativeBias()), kThickTolerance + 4 * thick.RelativeError());
   EXPECT_GT(thin.RelativeBias() - thick.RelativeBias(),
             4 * std::hypot(thin.RelativeError(), thick.RelativeError()));

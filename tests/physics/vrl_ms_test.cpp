@@ -109,18 +109,15 @@ std::string InfiniteMedium(double emission) {
 // Image mean of one layer over `seeds` renders, error from their spread
 // (all pixels of a pass share its VRLs).
 Estimate SeedMean(const std::string& scene, int m, int seeds, int passes, const std::string& cache_dir) {
-  double sum = 0, sum2 = 0;
+  SampleMean mean;
   for (int s = 0; s < seeds; ++s) {
     const MsRendered r =
         RenderMs(scene, "vrl_ms", passes, {{"ms_order", std::to_string(m)}, {"vrl_paths", "64"}},
                  700 + uint64_t(s), 3, cache_dir);
     EXPECT_EQ(r.film.discarded(), 0);
-    const double v = ImageMean(r.film, r.film.layout().MsLayer(), 1).mean;
-    sum += v;
-    sum2 += v * v;
+    mean.Add(ImageMean(r.film, r.film.layout().MsLayer(), 1).mean);
   }
-  const double mean = sum / seeds;
-  return {mean, std::sqrt(std::max(0.0, (sum2 / seeds - mean * mean) / (seeds - 1)))};
+  return mean.Get();
 }
 
 TEST(VrlMs, MsLayerMatchesVolPathOrdersAboveMInAnInfiniteMedium) {
@@ -176,18 +173,18 @@ OrdersAboveTwo OrdersAboveTwoOnTheSphere(double radius_mfp, const std::string& c
   const Rendered vp = Render(scene, "volpath", 6000, {}, 810);
   const int l3 = vp.film.layout().OrderLayer(3);
   out.volpath = RegionMean(vp.film, l3, 1, 6, 6, 10, 10);
-  constexpr int kSeeds = 8;
-  double sum = 0, sum2 = 0;
+  // Many seeds: a pass's VRLs make a heavy-tailed estimate (a VRL grazing
+  // the camera rays' entry), and 8 seeds misjudged its spread by 2x.
+  constexpr int kSeeds = 32;
+  SampleMean mean;
   for (int s = 0; s < kSeeds; ++s) {
-    const MsRendered r = RenderMs(scene, "vrl_ms", 48, {{"ms_order", "3"}, {"table_photons", "262144"}},
+    const MsRendered r = RenderMs(scene, "vrl_ms", 192, {{"ms_order", "3"}, {"table_photons", "262144"}},
                                   820 + uint64_t(s), 3, cache_dir, TableGrid());
     const double v = RegionMean(r.film, r.film.layout().MsLayer(), 1, 6, 6, 10, 10).mean +
                      RegionMean(r.film, l3, 1, 6, 6, 10, 10).mean;
-    sum += v;
-    sum2 += v * v;
+    mean.Add(v);
   }
-  out.vrl_ms.mean = sum / kSeeds;
-  out.vrl_ms.se = std::sqrt(std::max(0.0, (sum2 / kSeeds - Sqr(out.vrl_ms.mean)) / (kSeeds - 1)) / kSeeds);
+  out.vrl_ms = mean.Get();
   std::cout << "sphere of radius " << radius_mfp << " mfp, orders >= 3: vrl_ms " << out.vrl_ms.mean << " +- "
             << out.vrl_ms.se << ", volpath " << out.volpath.mean << " +- " << out.volpath.se << ", bias "
             << 100 * out.RelativeBias() << " +- " << 100 * out.RelativeError() << " %\n";
@@ -204,7 +201,7 @@ TEST(VrlMs, OrdersAboveTwoMatchVolPathOnAThickSphereAndTheBiasGrowsWhenThin) {
   TempDir dir;
   const OrdersAboveTwo thick = OrdersAboveTwoOnTheSphere(20, dir.str());
   const OrdersAboveTwo thin = OrdersAboveTwoOnTheSphere(5, dir.str());
-  EXPECT_LT(thick.RelativeError(), 0.015) << "too noisy to be a test";
+  EXPECT_LT(thick.RelativeError(), 0.02) << "too noisy to be a test";
   EXPECT_LT(std::abs(thick.RelativeBias()), kThickTolerance + 4 * thick.RelativeError());
   EXPECT_GT(thin.RelativeBias() - thick.RelativeBias(),
             4 * std::hypot(thin.RelativeError(), thick.RelativeError()));
