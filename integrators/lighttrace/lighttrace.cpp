@@ -23,17 +23,9 @@ struct LightTraceState final : PassState {
 
 std::vector<ParamSpec> LightTraceIntegrator::Params() {
   using T = ParamSpec::Type;
-  return {
-      {"max_depth",
-       T::kInt,
-       "-1",
-       -1,
-       1e7,
-       {},
-       "maximum scattering events, surface + volume (-1: unlimited)"},
-      {"rr_depth", T::kInt, "3", 0, 1e7, {}, "scattering events before Russian roulette starts"},
-      {"paths", T::kInt, "-1", -1, 1e9, {}, "light paths per pass (-1: one per pixel)"},
-  };
+  std::vector<ParamSpec> params = PathLengthParams();
+  params.push_back({"paths", T::kInt, "-1", -1, 1e9, {}, "light paths per pass (-1: one per pixel)"});
+  return params;
 }
 
 LightTraceIntegrator::LightTraceIntegrator(const Scene& scene, const RenderSettings& settings,

@@ -7,17 +7,10 @@ namespace haze {
 
 std::vector<ParamSpec> VolPathIntegrator::Params() {
   using T = ParamSpec::Type;
-  return {
-      {"max_depth",
-       T::kInt,
-       "-1",
-       -1,
-       1e7,
-       {},
-       "maximum scattering events, surface + volume (-1: unlimited)"},
-      {"rr_depth", T::kInt, "3", 0, 1e7, {}, "scattering events before Russian roulette starts"},
-      {"nee", T::kBool, "true", 0, 1, {}, "next-event estimation (false: emission by sampling alone)"},
-  };
+  std::vector<ParamSpec> params = PathLengthParams();
+  params.push_back(
+      {"nee", T::kBool, "true", 0, 1, {}, "next-event estimation (false: emission by sampling alone)"});
+  return params;
 }
 
 VolPathIntegrator::VolPathIntegrator(const Scene& scene, const RenderSettings& settings,

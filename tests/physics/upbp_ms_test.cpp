@@ -25,6 +25,7 @@
 #include "mstables/table_builder.h"
 #include "mstables/table_set.h"
 #include "tests/common/temp_dir.h"
+#include "tests/physics/ms_test_scenes.h"
 #include "tests/physics/render_helpers.h"
 
 namespace haze::test {
@@ -37,16 +38,6 @@ std::map<std::string, std::string> With(std::map<std::string, std::string> base,
                                         const std::map<std::string, std::string>& more) {
   for (const auto& [k, v] : more) base[k] = v;
   return base;
-}
-
-// The index-matched translucent sphere of configs/scenes at 16 x 16 with a
-// chromatic, lower-albedo medium (per-channel tables; every order converges).
-std::string ChromaticSphere() {
-  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/translucent_sphere.json");
-  nlohmann::json j = nlohmann::json::parse(in);
-  j["camera"]["resolution"] = {16, 16};
-  j["media"][0] = {{"name", "milky"}, {"sigma_a", {0.6, 0.9, 1.2}}, {"sigma_s", {1.4, 1.8, 2.2}}, {"g", 0.3}};
-  return j.dump();
 }
 
 TEST(UpbpMs, OrderLayersBelowMAreBitwiseUpbps) {
@@ -108,26 +99,6 @@ TEST(UpbpMs, DeterministicAcrossThreadCounts) {
   EXPECT_GT(ImageMean(one.film, one.film.layout().MsLayer(), 1).mean, 0);
 }
 
-// An infinite medium (albedo 0.8, g = 0.3, sigma_t = 1): the camera's medium
-// fills space, a null sphere of the same medium only sets the tables'
-// extent (radius 5: 24 mfp). A small one-sided lamp 2.5 mfp ahead of the
-// camera is the only surface; light absorbed by it is the only thing the
-// tables do not know of.
-std::string InfiniteMedium() {
-  return R"({
-  "description": "camera and lamp inside an infinite medium",
-  "camera": {"eye": [0, 0, 0], "target": [0, 0, 1], "fov": 50, "resolution": [8, 8]},
-  "camera_medium": "milk",
-  "media": [{"name": "milk", "sigma_a": 0.2, "sigma_s": 0.8, "g": 0.3}],
-  "materials": [{"name": "boundary", "type": "null"}, {"name": "lamp", "type": "diffuse", "reflectance": 0}],
-  "shapes": [
-    {"type": "sphere", "center": [0, 0, 0], "radius": 5, "material": "boundary", "medium": "milk"},
-    {"type": "rectangle", "center": [0.6, 0.3, 2.5], "u": [0.3, 0, 0], "v": [0, -0.3, 0], "material": "lamp",
-     "emission": 20}
-  ]
-})";
-}
-
 // Image mean of the ms layer over `seeds` renders, error from their spread
 // (all pixels of a pass share its sources).
 Estimate SeedMean(const std::string& scene, const std::map<std::string, std::string>& params, int seeds,
@@ -143,7 +114,7 @@ Estimate SeedMean(const std::string& scene, const std::map<std::string, std::str
 
 TEST(UpbpMs, MsLayerMatchesVolPathOrdersAboveMInAnInfiniteMedium) {
   TempDir dir;
-  const std::string scene = InfiniteMedium();
+  const std::string scene = InfiniteMedium(20);
   const Rendered vp = Render(scene, "volpath", 40000, {{"min_order", "3"}}, 800, 0, 5);
   const FilmLayout& layout = vp.film.layout();
   double previous = kInf;
@@ -167,47 +138,24 @@ TEST(UpbpMs, MsLayerMatchesVolPathOrdersAboveMInAnInfiniteMedium) {
   }
 }
 
-// The translucent sphere of configs/scenes (radius 0.79) at 16 x 16, gray
-// albedo 0.99, g = 0, radius `radius_mfp` mean free paths, index-matched
-// (material "boundary" is null) or behind glass of IOR 1.5.
-std::string DenseSphere(double radius_mfp, bool glass) {
-  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/translucent_sphere.json");
-  nlohmann::json j = nlohmann::json::parse(in);
-  j["camera"]["resolution"] = {16, 16};
-  j["media"][0] = {{"name", "milky"}, {"sigma_t", radius_mfp / 0.79}, {"albedo", 0.99}, {"g", 0.0}};
-  if (glass)
-    for (auto& m : j["materials"])
-      if (m["type"] == "null") m = {{"name", m["name"]}, {"type", "dielectric"}, {"ior", 1.5}};
-  return j.dump();
-}
-
-// Orders >= 3 over the sphere's central 4 x 4 pixels, green: upbp_ms's ms
-// layer (UPBP renders no order >= m) over `seeds` renders (their spread
-// gives the error: a pass's pixels share its light paths), and volpath's
-// order.3plus.
-struct OrdersAboveTwo {
-  Estimate upbp_ms, volpath;
-  double RelativeBias() const { return upbp_ms.mean / volpath.mean - 1; }
-  double RelativeError() const { return std::hypot(upbp_ms.se, volpath.se) / volpath.mean; }
-};
-
-OrdersAboveTwo OrdersAboveTwoOnTheSphere(double radius_mfp, bool glass, const std::string& cache_dir) {
+// Orders >= 3 on the sphere's centre: upbp_ms's ms layer (UPBP renders no
+// order >= m) over `seeds` renders (their spread gives the error: a pass's
+// pixels share its light paths), against volpath's order.3plus.
+TableBias OrdersAboveTwoOnTheSphere(double radius_mfp, bool glass, const std::string& cache_dir) {
   const std::string scene = DenseSphere(radius_mfp, glass);
-  OrdersAboveTwo out;
-  const Rendered vp = Render(scene, "volpath", 6000, {}, 810);
-  const int l3 = vp.film.layout().OrderLayer(3);
-  out.volpath = RegionMean(vp.film, l3, 1, 6, 6, 10, 10);
+  TableBias out;
+  out.volpath = VolPathOrdersAboveTwo(scene);
   constexpr int kSeeds = 16;
   SampleMean mean;
   for (int s = 0; s < kSeeds; ++s) {
     const MsRendered r =
         RenderMs(scene, "upbp_ms", 256, With(kSmallRadii, {{"ms_order", "3"}, {"table_photons", "262144"}}),
                  820 + uint64_t(s), 3, cache_dir, TableGrid());
-    mean.Add(RegionMean(r.film, r.film.layout().MsLayer(), 1, 6, 6, 10, 10).mean);
+    mean.Add(SphereCentre(r.film, r.film.layout().MsLayer()).mean);
   }
-  out.upbp_ms = mean.Get();
+  out.method = mean.Get();
   std::cout << (glass ? "glass" : "index-matched") << " sphere of radius " << radius_mfp << " mfp, "
-            << "orders >= 3: upbp_ms " << out.upbp_ms.mean << " +- " << out.upbp_ms.se << ", volpath "
+            << "orders >= 3: upbp_ms " << out.method.mean << " +- " << out.method.se << ", volpath "
             << out.volpath.mean << " +- " << out.volpath.se << ", bias " << 100 * out.RelativeBias() << " +- "
             << 100 * out.RelativeError() << " %\n";
   return out;
@@ -221,8 +169,8 @@ TEST(UpbpMs, OrdersAboveTwoMatchVolPathOnAThickSphereAndTheBiasGrowsWhenThin) {
   // measures +26 % there too).
   constexpr double kThickTolerance = 0.05;
   TempDir dir;
-  const OrdersAboveTwo thick = OrdersAboveTwoOnTheSphere(20, false, dir.str());
-  const OrdersAboveTwo thin = OrdersAboveTwoOnTheSphere(5, false, dir.str());
+  const TableBias thick = OrdersAboveTwoOnTheSphere(20, false, dir.str());
+  const TableBias thin = OrdersAboveTwoOnTheSphere(5, false, dir.str());
   EXPECT_LT(thick.RelativeError(), 0.02) << "too noisy to be a test";
   EXPECT_LT(std::abs(thick.RelativeBias()), kThickTolerance + 4 * thick.RelativeError());
   EXPECT_GT(thin.RelativeBias() - thick.RelativeBias(),
@@ -230,33 +178,12 @@ TEST(UpbpMs, OrdersAboveTwoMatchVolPathOnAThickSphereAndTheBiasGrowsWhenThin) {
 }
 
 // The camera-side estimator alone, on one point table in optical units.
-class MsPointEstimator : public ::testing::Test {
+class MsPointEstimator : public MsTableFixture<SourceType::kPoint> {
  protected:
-  static void SetUpTestSuite() {
-    TableDefinition def;
-    def.source = SourceType::kPoint;
-    def.albedo = 0.8;
-    def.g = 0.3;
-    def.min_order = 3;
-    def.photons = 1 << 14;
-    def.grid = SmallGrid();
-    def.grid.extent = 8;
-    table_ = new MsTable(BuildTable(def));
-  }
-  static void TearDownTestSuite() { delete table_; }
-  static MsMediumTables Tables(double sigma_t) {
-    MsMediumTables t;
-    t.table = {table_, table_, table_};
-    t.sigma_t = RGB(sigma_t);
-    t.shared = true;
-    return t;
-  }
   // A source 0.4 mfp off the camera ray, its photon arriving obliquely.
   const Vec3 p_{0.35, 0.2, 1.5}, w_ = Normalize(Vec3(-0.4, 0.1, 1.0)), o_{0, 0, 0}, d_{0, 0, 1};
   const double tmax_ = 6;
-  static MsTable* table_;
 };
-MsTable* MsPointEstimator::table_ = nullptr;
 
 TEST_F(MsPointEstimator, IsUnbiasedWithRespectToTheTable) {
   // Reference: midpoint rule on 2e5 points (the integrand is bounded off the source).

@@ -23,6 +23,7 @@
 #include "mstables/table_builder.h"
 #include "mstables/table_set.h"
 #include "tests/common/temp_dir.h"
+#include "tests/physics/ms_test_scenes.h"
 #include "tests/physics/render_helpers.h"
 
 namespace haze::test {
@@ -33,16 +34,6 @@ namespace {
 // 0.984 (+- 0.004) for m = 3, 4, 5 (grid interpolation and photon noise of
 // 2^16-photon 16 x 32 x 8 x 6 tables; the lamp's shadow is below that).
 constexpr double kTableBias = 0.03;
-
-// The index-matched translucent sphere of configs/scenes at 16 x 16 with a
-// chromatic, lower-albedo medium (per-channel tables; every order converges).
-std::string ChromaticSphere() {
-  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/translucent_sphere.json");
-  nlohmann::json j = nlohmann::json::parse(in);
-  j["camera"]["resolution"] = {16, 16};
-  j["media"][0] = {{"name", "milky"}, {"sigma_a", {0.6, 0.9, 1.2}}, {"sigma_s", {1.4, 1.8, 2.2}}, {"g", 0.3}};
-  return j.dump();
-}
 
 TEST(VrlMs, OrderLayersBelowMAreBitwiseVrls) {
   TempDir dir;
@@ -83,27 +74,6 @@ TEST(VrlMs, RefusesWithoutTablesAndPartialOrderRanges) {
   const MsRendered r =
       RenderMs(scene, "vrl_ms", 1, {{"max_order", "2"}, {"vrl_paths", "8"}}, 1, 3, dir.str());
   EXPECT_EQ(ImageMean(r.film, r.film.layout().MsLayer(), 1).mean, 0);
-}
-
-// An infinite medium (albedo 0.8, g = 0.3, sigma_t = 1): the camera's medium
-// fills space, a null sphere of the same medium only sets the tables'
-// extent (radius 5: 24 mfp). A small one-sided lamp 2.5 mfp ahead of the
-// camera is the only surface; light absorbed by it is the only thing the
-// tables do not know of.
-std::string InfiniteMedium(double emission) {
-  return R"({
-  "description": "camera and lamp inside an infinite medium",
-  "camera": {"eye": [0, 0, 0], "target": [0, 0, 1], "fov": 50, "resolution": [8, 8]},
-  "camera_medium": "milk",
-  "media": [{"name": "milk", "sigma_a": 0.2, "sigma_s": 0.8, "g": 0.3}],
-  "materials": [{"name": "boundary", "type": "null"}, {"name": "lamp", "type": "diffuse", "reflectance": 0}],
-  "shapes": [
-    {"type": "sphere", "center": [0, 0, 0], "radius": 5, "material": "boundary", "medium": "milk"},
-    {"type": "rectangle", "center": [0.6, 0.3, 2.5], "u": [0.3, 0, 0], "v": [0, -0.3, 0], "material": "lamp",
-     "emission": )" +
-         std::to_string(emission) + R"(}
-  ]
-})";
 }
 
 // Image mean of one layer over `seeds` renders, error from their spread
@@ -147,32 +117,14 @@ TEST(VrlMs, MsLayerMatchesVolPathOrdersAboveMInAnInfiniteMedium) {
   }
 }
 
-// The index-matched translucent sphere (radius 0.79) at 16 x 16, gray
-// albedo 0.99, g = 0, radius `radius_mfp` mean free paths.
-std::string DenseSphere(double radius_mfp) {
-  std::ifstream in(std::string(HAZE_SOURCE_DIR) + "/configs/scenes/translucent_sphere.json");
-  nlohmann::json j = nlohmann::json::parse(in);
-  j["camera"]["resolution"] = {16, 16};
-  j["media"][0] = {{"name", "milky"}, {"sigma_t", radius_mfp / 0.79}, {"albedo", 0.99}, {"g", 0.0}};
-  return j.dump();
-}
-
-// Orders >= 3 over the sphere's central 4 x 4 pixels, green: vrl_ms's ms
-// layer plus its order.3plus (light that reached the camera-side event from
-// a surface, path-traced), over `seeds` renders (their spread gives the
-// error: a pass's pixels share its light paths), and volpath's order.3plus.
-struct OrdersAboveTwo {
-  Estimate vrl_ms, volpath;
-  double RelativeBias() const { return vrl_ms.mean / volpath.mean - 1; }
-  double RelativeError() const { return std::hypot(vrl_ms.se, volpath.se) / volpath.mean; }
-};
-
-OrdersAboveTwo OrdersAboveTwoOnTheSphere(double radius_mfp, const std::string& cache_dir) {
+// Orders >= 3 on the sphere's centre: vrl_ms's ms layer plus its
+// order.3plus (light that reached the camera-side event from a surface,
+// path-traced), over many seeds (their spread gives the error: a pass's
+// pixels share its light paths), against volpath's order.3plus.
+TableBias OrdersAboveTwoOnTheSphere(double radius_mfp, const std::string& cache_dir) {
   const std::string scene = DenseSphere(radius_mfp);
-  OrdersAboveTwo out;
-  const Rendered vp = Render(scene, "volpath", 6000, {}, 810);
-  const int l3 = vp.film.layout().OrderLayer(3);
-  out.volpath = RegionMean(vp.film, l3, 1, 6, 6, 10, 10);
+  TableBias out;
+  out.volpath = VolPathOrdersAboveTwo(scene);
   // Many seeds: a pass's VRLs make a heavy-tailed estimate (a VRL grazing
   // the camera rays' entry), and 8 seeds misjudged its spread by 2x.
   constexpr int kSeeds = 32;
@@ -180,13 +132,12 @@ OrdersAboveTwo OrdersAboveTwoOnTheSphere(double radius_mfp, const std::string& c
   for (int s = 0; s < kSeeds; ++s) {
     const MsRendered r = RenderMs(scene, "vrl_ms", 192, {{"ms_order", "3"}, {"table_photons", "262144"}},
                                   820 + uint64_t(s), 3, cache_dir, TableGrid());
-    const double v = RegionMean(r.film, r.film.layout().MsLayer(), 1, 6, 6, 10, 10).mean +
-                     RegionMean(r.film, l3, 1, 6, 6, 10, 10).mean;
-    mean.Add(v);
+    const FilmLayout& layout = r.film.layout();
+    mean.Add(SphereCentre(r.film, layout.MsLayer()).mean + SphereCentre(r.film, layout.OrderLayer(3)).mean);
   }
-  out.vrl_ms = mean.Get();
-  std::cout << "sphere of radius " << radius_mfp << " mfp, orders >= 3: vrl_ms " << out.vrl_ms.mean << " +- "
-            << out.vrl_ms.se << ", volpath " << out.volpath.mean << " +- " << out.volpath.se << ", bias "
+  out.method = mean.Get();
+  std::cout << "sphere of radius " << radius_mfp << " mfp, orders >= 3: vrl_ms " << out.method.mean << " +- "
+            << out.method.se << ", volpath " << out.volpath.mean << " +- " << out.volpath.se << ", bias "
             << 100 * out.RelativeBias() << " +- " << 100 * out.RelativeError() << " %\n";
   return out;
 }
@@ -199,8 +150,8 @@ TEST(VrlMs, OrdersAboveTwoMatchVolPathOnAThickSphereAndTheBiasGrowsWhenThin) {
   // measured +26 % over the whole sphere).
   constexpr double kThickTolerance = 0.05;
   TempDir dir;
-  const OrdersAboveTwo thick = OrdersAboveTwoOnTheSphere(20, dir.str());
-  const OrdersAboveTwo thin = OrdersAboveTwoOnTheSphere(5, dir.str());
+  const TableBias thick = OrdersAboveTwoOnTheSphere(20, dir.str());
+  const TableBias thin = OrdersAboveTwoOnTheSphere(5, dir.str());
   EXPECT_LT(thick.RelativeError(), 0.02) << "too noisy to be a test";
   EXPECT_LT(std::abs(thick.RelativeBias()), kThickTolerance + 4 * thick.RelativeError());
   EXPECT_GT(thin.RelativeBias() - thick.RelativeBias(),
@@ -223,33 +174,12 @@ TEST(VrlMs, MsLayerIsLinearInTheLightsPower) {
 }
 
 // The camera-side estimator alone, on one table in optical units.
-class MsSegmentEstimator : public ::testing::Test {
+class MsSegmentEstimator : public MsTableFixture<SourceType::kSegment> {
  protected:
-  static void SetUpTestSuite() {
-    TableDefinition def;
-    def.source = SourceType::kSegment;
-    def.albedo = 0.8;
-    def.g = 0.3;
-    def.min_order = 3;
-    def.photons = 1 << 14;
-    def.grid = SmallGrid();
-    def.grid.extent = 8;
-    table_ = new MsTable(BuildTable(def));
-  }
-  static void TearDownTestSuite() { delete table_; }
-  static MsMediumTables Tables(double sigma_t) {
-    MsMediumTables t;
-    t.table = {table_, table_, table_};
-    t.sigma_t = RGB(sigma_t);
-    t.shared = true;
-    return t;
-  }
   // A source segment passing the camera ray at about 0.4 mfp, starting off it.
   const Vec3 p_{0.5, 0.2, 1.0}, w_ = Normalize(Vec3(-0.4, 0.1, 1.0)), o_{0, 0, 0}, d_{0, 0, 1};
   const double chord_ = 3, tmax_ = 6;
-  static MsTable* table_;
 };
-MsTable* MsSegmentEstimator::table_ = nullptr;
 
 TEST_F(MsSegmentEstimator, IsUnbiasedWithRespectToTheTable) {
   // Reference: midpoint rule on 2e5 points (the integrand is bounded for m >= 3).
