@@ -105,7 +105,7 @@ void BdptIntegrator::RenderTile(const Tile& tile, int64_t pass, const PassState*
 
 double BdptIntegrator::MisWeight(std::vector<Vertex>& light, std::vector<Vertex>& camera,
                                  const Vertex* sampled, int s, int t, const ConnectionDensities& conn) const {
-  if (s + t == 2) return 1;
+  if (s + t == 2) return 1;  // s = 0 only: TracePixel skips s = t = 1
   // The strategy's sampled endpoint replaces the subpath's own (s = 1, t = 1).
   Vertex saved_end;
   bool pushed_light = false;
@@ -197,6 +197,9 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
       const int depth = s + t - 2;
       if ((s == 0 && t == 1) || depth < 0 || depth > max_depth_) continue;
       if ((only_s_ >= 0 && s != only_s_) || (only_t_ >= 0 && t != only_t_)) continue;
+      // An emitter seen directly (s + t = 2) comes from s = 0 alone, weight 1
+      // (MisWeight): its light-tracing twin s = t = 1 would count it twice.
+      if (s == 1 && t == 1 && only_s_ < 0 && only_t_ < 0) continue;
       RGB value;
       int order = 0;
       Vertex sampled;

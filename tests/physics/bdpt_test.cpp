@@ -26,6 +26,28 @@ TEST(Bdpt, AgreesWithVolPathUnderAnAreaLight) {
   ExpectAllLayersAgree(bd, vp, "cube");
 }
 
+TEST(Bdpt, AnEmitterSeenDirectlyReadsItsRadianceOnce) {
+  // Every camera ray hits the lamp: s = 0 finds it with weight 1, exactly
+  // (its light-tracing twin s = t = 1 once added it a second time). The
+  // camera's wall behind is black, so nothing else reaches the pixels.
+  const char* scene = R"({
+    "description": "camera facing a lamp",
+    "camera": {"eye": [0, 0, 0], "target": [0, 0, 1], "fov": 30, "resolution": [8, 8]},
+    "materials": [{"name": "lamp", "type": "diffuse", "reflectance": 0}],
+    "shapes": [{"type": "rectangle", "center": [0, 0, 2], "u": [0, 4, 0], "v": [4, 0, 0], "material": "lamp",
+                "emission": [3, 2, 1]}]
+  })";
+  for (const char* mis : {"power", "balance", "none"}) {
+    const Rendered bd = Render(scene, "bdpt", 4, {{"mis", mis}}, 47);
+    for (int p = 0; p < bd.film.layout().num_pixels(); ++p) {
+      const RGB c = bd.film.Mean(kColorLayer, p);
+      EXPECT_NEAR(c[0], 3, 1e-9) << "mis " << mis << " pixel " << p;
+      EXPECT_NEAR(c[1], 2, 1e-9) << "mis " << mis << " pixel " << p;
+      EXPECT_NEAR(c[2], 1, 1e-9) << "mis " << mis << " pixel " << p;
+    }
+  }
+}
+
 TEST(Bdpt, AgreesWithVolPathBehindGlass) {
   const std::map<std::string, std::string> depth{{"max_depth", "24"}};
   const Rendered bd = Render(GlassScene("", kLamp), "bdpt", 512, depth, 43);
