@@ -13,7 +13,6 @@
 // Tables are small (grid 16 x 32 x 8 x 6, 2^16 photons, render_helpers.h)
 // and cached in a temporary directory.
 #include <cmath>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <string>
@@ -22,7 +21,6 @@
 
 #include "engine/core/rng.h"
 #include "integrators/upbp/upbp_ms_gather.h"
-#include "mstables/table_builder.h"
 #include "mstables/table_set.h"
 #include "tests/common/temp_dir.h"
 #include "tests/physics/ms_test_scenes.h"
@@ -166,7 +164,7 @@ TEST(UpbpMs, OrdersAboveTwoMatchVolPathOnAThickSphereAndTheBiasGrowsWhenThin) {
   // (40 across, albedo 0.99): the tables' regime, within kThickTolerance.
   // 5 mfp, less than the diffusion length (5.8 mfp): light leaves on every
   // side, no plane describes the boundary, and the bias must show (vrl_ms
-  // measures +26 % there too).
+  // measures +31 % there too).
   constexpr double kThickTolerance = 0.05;
   TempDir dir;
   const TableBias thick = OrdersAboveTwoOnTheSphere(20, false, dir.str());

@@ -10,17 +10,14 @@
 // Tables are small (grid 16 x 32 x 8 x 6, 2^16 photons, render_helpers.h)
 // and cached in a temporary directory.
 #include <cmath>
-#include <fstream>
 #include <iostream>
 #include <map>
-#include <memory>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "engine/core/rng.h"
 #include "integrators/vrl/vrl_ms_gather.h"
-#include "mstables/table_builder.h"
 #include "mstables/table_set.h"
 #include "tests/common/temp_dir.h"
 #include "tests/physics/ms_test_scenes.h"
