@@ -19,6 +19,8 @@ struct BdptState final : PassState {
 
 struct BdptIntegrator::Subpaths {
   std::vector<Vertex> camera, light;
+  // MIS prefix sums (see PrefixSums), per vertex of either subpath.
+  std::vector<double> camera_prefix, light_prefix;
 };
 
 std::vector<ParamSpec> BdptIntegrator::Params() {
@@ -50,6 +52,13 @@ std::vector<ParamSpec> BdptIntegrator::Params() {
                     1e6,
                     {},
                     "debug: only strategies with this many camera vertices, unweighted (-1: all)"});
+  params.push_back({"mis_prefix",
+                    T::kBool,
+                    "true",
+                    0,
+                    0,
+                    {},
+                    "debug: MIS sums from per-subpath prefix sums (false: the full walk per connection)"});
   return params;
 }
 
@@ -69,6 +78,7 @@ BdptIntegrator::BdptIntegrator(const Scene& scene, const RenderSettings& setting
       max_depth_(params.Int("max_depth")),
       only_s_(params.Int("strategy_s")),
       only_t_(params.Int("strategy_t")),
+      mis_prefix_(params.Bool("mis_prefix")),
       sampler_(scene, SamplerOptions(settings, params)) {
   const std::string& mis = params.Choice("mis");
   mis_ = mis == "power" ? Mis::kPower : (mis == "balance" ? Mis::kBalance : Mis::kNone);
@@ -103,8 +113,32 @@ void BdptIntegrator::RenderTile(const Tile& tile, int64_t pass, const PassState*
     for (int x = tile.x0; x < tile.x1; ++x) TracePixel(y * width + x, x, y, pass, paths, image, splats);
 }
 
-double BdptIntegrator::MisWeight(std::vector<Vertex>& light, std::vector<Vertex>& camera,
-                                 const Vertex* sampled, int s, int t, const ConnectionDensities& conn) const {
+void BdptIntegrator::PrefixSums(const std::vector<Vertex>& path, bool light_side,
+                                std::vector<double>& out) const {
+  // P_i = r_i (P_{i-1} + [strategy i valid]), r_i = pdf_rev / pdf_fwd at
+  // vertex i remapped: the ratio walk's sum over the strategies that split
+  // the path at vertices <= i of this subpath, relative to the ratio at i + 1.
+  out.resize(path.size());
+  double sum = 0;
+  for (size_t i = 0; i < path.size(); ++i) {
+    const Vertex& v = path[i];
+    const bool delta_before = i > 0 ? path[i - 1].delta : (light_side && v.delta_light);
+    const bool valid = light_side ? !v.delta && !delta_before : i > 0 && !v.delta && !delta_before;
+    sum = Ratio(v) * (sum + (valid ? 1.0 : 0.0));
+    out[i] = sum;
+  }
+}
+
+double BdptIntegrator::Ratio(const Vertex& v) const {
+  if (mis_ == Mis::kNone) return 1;
+  const double rev = v.pdf_rev != 0 ? v.pdf_rev : 1.0, fwd = v.pdf_fwd != 0 ? v.pdf_fwd : 1.0;
+  return mis_ == Mis::kPower ? (rev * rev) / (fwd * fwd) : rev / fwd;
+}
+
+double BdptIntegrator::MisWeight(Subpaths& paths, const Vertex* sampled, int s, int t,
+                                 const ConnectionDensities& conn) const {
+  std::vector<Vertex>& light = paths.light;
+  std::vector<Vertex>& camera = paths.camera;
   if (s + t == 2) return 1;  // s = 0 only: TracePixel skips s = t = 1
   // The strategy's sampled endpoint replaces the subpath's own (s = 1, t = 1).
   Vertex saved_end;
@@ -144,21 +178,24 @@ double BdptIntegrator::MisWeight(std::vector<Vertex>& light, std::vector<Vertex>
   if (qs) qs->pdf_rev = sampler_.Pdf(*pt, pt_minus, *qs) * conn.toward_light_end;
   if (qs_minus) qs_minus->pdf_rev = sampler_.Pdf(*qs, pt, *qs_minus) * qs_minus->flight_rev;
 
-  auto remap = [&](double pdf) {
-    const double x = pdf != 0 ? pdf : 1.0;
-    return mis_ == Mis::kPower ? x * x : x;
-  };
+  // The ratio walk (Veach 1997, sec. 10.2) outward from the connection;
+  // beyond the two vertices next to it on either side the densities are the
+  // subpath's own, and a prefix sum stands for the rest of the walk.
   double sum = 0, ri = 1;
-  for (int i = t - 1; i > 0; --i) {
-    ri *= mis_ == Mis::kNone ? 1.0 : remap(camera[size_t(i)].pdf_rev) / remap(camera[size_t(i)].pdf_fwd);
+  const int camera_stop = mis_prefix_ && t >= 3 ? t - 3 : 0;
+  for (int i = t - 1; i > camera_stop; --i) {
+    ri *= Ratio(camera[size_t(i)]);
     if (!camera[size_t(i)].delta && !camera[size_t(i - 1)].delta) sum += ri;
   }
+  if (camera_stop > 0) sum += ri * paths.camera_prefix[size_t(camera_stop)];
   ri = 1;
-  for (int i = s - 1; i >= 0; --i) {
-    ri *= mis_ == Mis::kNone ? 1.0 : remap(light[size_t(i)].pdf_rev) / remap(light[size_t(i)].pdf_fwd);
+  const int light_stop = mis_prefix_ && s >= 3 ? s - 3 : -1;
+  for (int i = s - 1; i > light_stop; --i) {
+    ri *= Ratio(light[size_t(i)]);
     const bool delta_before = i > 0 ? light[size_t(i - 1)].delta : light[0].delta_light;
     if (!light[size_t(i)].delta && !delta_before) sum += ri;
   }
+  if (light_stop >= 0) sum += ri * paths.light_prefix[size_t(light_stop)];
 
   if (pt) pt->pdf_rev = old_pt;
   if (pt_minus) pt_minus->pdf_rev = old_ptm;
@@ -174,11 +211,11 @@ double BdptIntegrator::MisWeight(std::vector<Vertex>& light, std::vector<Vertex>
   return 1.0 / (1.0 + sum);
 }
 
-double BdptIntegrator::Weight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled,
-                              int s, int t, const ConnectionDensities& conn) const {
+double BdptIntegrator::Weight(Subpaths& paths, const Vertex* sampled, int s, int t,
+                              const ConnectionDensities& conn) const {
   // A strategy chosen on its own is an unbiased estimator of its path class.
   if (only_s_ >= 0 || only_t_ >= 0) return 1;
-  return MisWeight(light, camera, sampled, s, t, conn);
+  return MisWeight(paths, sampled, s, t, conn);
 }
 
 void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Subpaths& paths,
@@ -190,6 +227,10 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
   const int num_light = sampler_.LightSubpath(light_rng, paths.light);
   auto& cam = paths.camera;
   auto& lig = paths.light;
+  if (mis_prefix_) {
+    PrefixSums(cam, false, paths.camera_prefix);
+    PrefixSums(lig, true, paths.light_prefix);
+  }
   const double paths_per_pass = double(settings_.layout.num_pixels());
 
   for (int t = 1; t <= num_camera; ++t) {
@@ -221,7 +262,7 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
         order = qs.order;
         sampled = cam[0];
         if (!OrderInRange(order)) continue;
-        const RGB v = value * Weight(lig, cam, &sampled, s, t, conn);
+        const RGB v = value * Weight(paths, &sampled, s, t, conn);
         splats.push_back({c.pixel, order, v});  // non-finite ones are counted when added
         continue;
       } else if (s == 1) {
@@ -253,7 +294,7 @@ void BdptIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, Sub
         order = qs.order + pt.order;
       }
       if (!OrderInRange(order) || value.IsBlack()) continue;
-      const RGB v = value * Weight(lig, cam, &sampled, s, t, conn);
+      const RGB v = value * Weight(paths, &sampled, s, t, conn);
       image.AddContribution(pixel, order, v);
     }
   }

@@ -10,6 +10,8 @@
 //   strategy_s, strategy_t (int, -1)  debugging: render only the strategies
 //                         with s light / t camera vertices, unweighted (each
 //                         one alone estimates its path class without bias)
+//   mis_prefix (bool, true)  debug: false walks every connection's MIS ratios
+//                         over the whole path (slower, same weights)
 //
 // Per pixel and pass: one camera subpath and one light subpath, connected
 // by every strategy (s light vertices, t camera vertices): s = 0 (the camera
@@ -22,7 +24,9 @@
 // densities of every segment in both directions (the one-sample spectral
 // mixture: an event density at medium vertices, a pass probability through
 // to surfaces), so in dense media a connection between nearby medium
-// vertices yields to the free flight that samples them better.
+// vertices yields to the free flight that samples them better. Beyond the
+// two vertices next to a connection on either side the walk reads only the
+// subpath's own densities: prefix sums per subpath make a weight O(1).
 //
 // Splats of the t = 1 strategy are kept per tile and added in tile order in
 // FinishPass: the image does not depend on the thread count.
@@ -60,13 +64,17 @@ class BdptIntegrator final : public Integrator {
   void TracePixel(int pixel, double x, double y, int64_t pass, Subpaths& paths, PassImage& image,
                   std::vector<Splat>& splats) const;
   using ConnectionDensities = SubpathSampler::ConnectionDensities;
-  double MisWeight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s,
-                   int t, const ConnectionDensities& conn) const;
-  double Weight(std::vector<Vertex>& light, std::vector<Vertex>& camera, const Vertex* sampled, int s, int t,
-                const ConnectionDensities& conn) const;
+  double MisWeight(Subpaths& paths, const Vertex* sampled, int s, int t,
+                   const ConnectionDensities& conn) const;
+  double Weight(Subpaths& paths, const Vertex* sampled, int s, int t, const ConnectionDensities& conn) const;
+  /// The heuristic's ratio pdf_rev / pdf_fwd at v (delta densities remapped to 1).
+  double Ratio(const Vertex& v) const;
+  /// Prefix sums of the ratio walk over a subpath's vertices (MisWeight).
+  void PrefixSums(const std::vector<Vertex>& path, bool light_side, std::vector<double>& out) const;
 
   int max_depth_;
   int only_s_, only_t_;  // -1: every strategy
+  bool mis_prefix_;      // prefix sums for the ratio walk (else the full walk, for checking)
   Mis mis_;
   SubpathSampler sampler_;
 };

@@ -40,10 +40,14 @@
 //   photon_beams (short | long, short), query_beams (short | long, long)
 //   debug_layers (bool, true)  the share of each estimator after MIS in
 //                              layers upbp.bpt, upbp.surf, ...
+//   mis_prefix (bool, true)    debug: false sums every MIS denominator over
+//                              the whole path per estimate (slower, same weights)
 // MIS evaluates every technique's densities on the same path: a merged
 // vertex is the photon's position (the camera's density is taken there, not
 // at its own nearby vertex), or the weights of merges at different vertices
-// stop summing to 1 where 1/d^2 varies within the radius.
+// stop summing to 1 where 1/d^2 varies within the radius. The denominators'
+// terms deep inside a subpath are summed once per subpath (MisPrefix), so an
+// estimate's weight costs O(1), not O(path length).
 // Deterministic: every random number comes from (seed, pass, path or
 // pixel) streams, the light pass fills chunks in parallel and concatenates
 // them in order, and the search structures are built from that order.
@@ -133,6 +137,14 @@ std::vector<ParamSpec> UpbpIntegrator::Params() {
   params.push_back({"photon_beams", T::kChoice, "short", 0, 0, {"short", "long"}, "photon beam length"});
   params.push_back({"query_beams", T::kChoice, "long", 0, 0, {"short", "long"}, "query beam length"});
   params.push_back({"debug_layers", T::kBool, "true", 0, 0, {}, "per-estimator layers upbp.<estimator>"});
+  params.push_back(
+      {"mis_prefix",
+       T::kBool,
+       "true",
+       0,
+       0,
+       {},
+       "debug: MIS denominators from per-subpath prefix sums (false: the full walk per estimate)"});
   return params;
 }
 
@@ -151,6 +163,7 @@ UpbpIntegrator::UpbpIntegrator(const Scene& scene, const RenderSettings& setting
       short_photon_beams_(params.Choice("photon_beams") == "short"),
       short_query_beams_(params.Choice("query_beams") == "short"),
       debug_layers_(params.Bool("debug_layers")),
+      mis_prefix_(params.Bool("mis_prefix")),
       scene_radius_(scene.BoundingRadius()),
       sampler_(scene, SamplerOptions(settings, params, tables)) {
   if (scene.camera.type != Camera::Type::kPerspective)
@@ -188,6 +201,7 @@ std::unique_ptr<PassState> UpbpIntegrator::CreatePassState() const {
 void UpbpIntegrator::TraceLightChunk(int64_t pass, int chunk, UpbpPassState& s) const {
   UpbpPassState::Chunk& c = s.chunks[size_t(chunk)];
   c.vertices.clear();
+  c.prefix.clear();
   c.path_begin.clear();
   c.pieces.clear();
   c.piece_path.clear();
@@ -197,6 +211,7 @@ void UpbpIntegrator::TraceLightChunk(int64_t pass, int chunk, UpbpPassState& s) 
   std::vector<WalkPiece> pieces;
   const bool want_pieces = estimators_ & upbp::kBb1d;
   MisScratch mis;
+  std::vector<double> prefix;
   const int begin = chunk * kPathsPerChunk, end = std::min(light_paths_, begin + kPathsPerChunk);
   for (int p = begin; p < end; ++p) {
     Rng rng(settings_.seed, uint64_t(pass), kLightStreamBit | uint64_t(p));
@@ -204,11 +219,16 @@ void UpbpIntegrator::TraceLightChunk(int64_t pass, int chunk, UpbpPassState& s) 
     const int n = sampler_.LightSubpath(rng, path, want_pieces && p < beam_paths_ ? &pieces : nullptr);
     c.path_begin.push_back(uint32_t(c.vertices.size()));
     c.vertices.insert(c.vertices.end(), path.begin(), path.begin() + n);
+    if (mis_prefix_) {
+      PrefixSums(path.data(), n, true, s.mis, mis, prefix);
+      c.prefix.insert(c.prefix.end(), prefix.begin(), prefix.end());
+    }
     for (const WalkPiece& w : pieces) {
       c.pieces.push_back(w);
       c.piece_path.push_back(uint32_t(p));
     }
-    if (estimators_ & upbp::kBpt) LightTrace(s.mis, path.data(), n, c.splats, mis);
+    if (estimators_ & upbp::kBpt)
+      LightTrace(s.mis, path.data(), n, mis_prefix_ ? prefix.data() : nullptr, c.splats, mis);
     if (ms_on_) AddMsSource(path.data(), n, c);
   }
 }
@@ -236,6 +256,7 @@ void UpbpIntegrator::LightPass(int64_t pass, PassState* state) const {
                       for (size_t c = r.begin(); c < r.end(); ++c) TraceLightChunk(pass, int(c), s);
                     });
   s.vertices.clear();
+  s.light_prefix.clear();
   s.path_begin.clear();
   s.vertex_path.clear();
   s.beams.clear();
@@ -251,6 +272,7 @@ void UpbpIntegrator::LightPass(int64_t pass, PassState* state) const {
       s.vertex_path.insert(s.vertex_path.end(), next - c.path_begin[k], uint32_t(s.path_begin.size() - 1));
     }
     s.vertices.insert(s.vertices.end(), c.vertices.begin(), c.vertices.end());
+    s.light_prefix.insert(s.light_prefix.end(), c.prefix.begin(), c.prefix.end());
     s.beams.insert(s.beams.end(), c.pieces.begin(), c.pieces.end());
     s.beam_path.insert(s.beam_path.end(), c.piece_path.begin(), c.piece_path.end());
   }
@@ -314,8 +336,8 @@ void UpbpIntegrator::BuildSearchStructures(UpbpPassState& s) const {
     }
     s.beam_bvh.Build(boxes.data(), boxes.size());
   }
-  s.memory_bytes = Bytes(s.vertices) + Bytes(s.path_begin) + Bytes(s.vertex_path) + Bytes(s.beams) +
-                   Bytes(s.beam_path) + Bytes(s.medium_photons) + Bytes(s.surface_photons) +
+  s.memory_bytes = Bytes(s.vertices) + Bytes(s.light_prefix) + Bytes(s.path_begin) + Bytes(s.vertex_path) +
+                   Bytes(s.beams) + Bytes(s.beam_path) + Bytes(s.medium_photons) + Bytes(s.surface_photons) +
                    Bytes(s.medium_positions) + Bytes(s.surface_positions) + Bytes(s.beam_chunks) +
                    s.medium_grid.MemoryBytes() + s.surface_grid.MemoryBytes() + s.photon_bvh.MemoryBytes() +
                    s.beam_bvh.MemoryBytes();
@@ -325,8 +347,8 @@ void UpbpIntegrator::BuildSearchStructures(UpbpPassState& s) const {
     ms_sources += sources.size();
   }
   for (const auto& c : s.chunks)
-    s.memory_bytes += Bytes(c.vertices) + Bytes(c.path_begin) + Bytes(c.pieces) + Bytes(c.piece_path) +
-                      Bytes(c.splats) + Bytes(c.ms_sources);
+    s.memory_bytes += Bytes(c.vertices) + Bytes(c.prefix) + Bytes(c.path_begin) + Bytes(c.pieces) +
+                      Bytes(c.piece_path) + Bytes(c.splats) + Bytes(c.ms_sources);
   RaiseTo(peak_bytes_, s.memory_bytes);
   RaiseTo(peak_photons_, s.medium_photons.size() + s.surface_photons.size());
   RaiseTo(peak_beams_, s.beam_chunks.empty() ? 0 : s.beams.size());

@@ -38,6 +38,7 @@ struct MsSource {
 struct UpbpPassState final : PassState {
   struct Chunk {  // the light paths of one chunk, filled in parallel
     std::vector<PathVertex> vertices;
+    std::vector<double> prefix;        // per vertex: the MIS light prefix sum L_k (upbp_mis.h)
     std::vector<uint32_t> path_begin;  // per path of the chunk: first vertex (chunk-local)
     std::vector<WalkPiece> pieces;
     std::vector<uint32_t> piece_path;  // per piece: the path (global index)
@@ -51,6 +52,7 @@ struct UpbpPassState final : PassState {
   std::vector<Chunk> chunks;
   // Concatenated in chunk order (independent of the thread count).
   std::vector<PathVertex> vertices;
+  std::vector<double> light_prefix;   // per vertex: L_k of its light path (upbp_mis.h)
   std::vector<uint32_t> path_begin;   // light paths + 1 entries
   std::vector<uint32_t> vertex_path;  // per vertex: its light path
   std::vector<WalkPiece> beams;       // photon beams (pieces of the first beam_paths paths)
@@ -100,9 +102,14 @@ class UpbpIntegrator final : public Integrator {
   struct MisScratch {  // the full path of one estimate, as MIS sees it
     std::vector<upbp::MisVertex> mis;
     std::vector<Vec3> pos;
+    // The prefix sums standing for the path's ends, and the window of
+    // entries [lo, hi] MIS reads (the whole path without a prefix).
+    upbp::MisPrefix prefix;
+    int lo = 0, hi = -1;
   };
   struct CameraScratch {
     std::vector<Vertex> camera;
+    std::vector<double> camera_prefix;  // C_t of the camera subpath at [t - 1]
     std::vector<WalkPiece> pieces;
     MisScratch mis;
   };
@@ -114,7 +121,8 @@ class UpbpIntegrator final : public Integrator {
   void Connect(int pixel, const UpbpPassState& s, uint32_t light_path, CameraScratch& scratch, Rng& rng,
                PassImage& image) const;
   void LightTrace(const upbp::MisSettings& settings, const Vertex* light, int num_light,
-                  std::vector<UpbpPassState::Chunk::Splat>& out, MisScratch& scratch) const;
+                  const double* light_sums, std::vector<UpbpPassState::Chunk::Splat>& out,
+                  MisScratch& scratch) const;
   void MergePoints(int pixel, const UpbpPassState& s, CameraScratch& scratch, PassImage& image) const;
   void MergeQueryBeams(int pixel, const UpbpPassState& s, CameraScratch& scratch, PassImage& image) const;
   // upbp_ms (upbp_ms.cpp): the table part's set-up, sources and camera side.
@@ -127,6 +135,22 @@ class UpbpIntegrator final : public Integrator {
 
   /// Light path `path`'s vertices (and their count).
   const Vertex* LightPath(const UpbpPassState& s, uint32_t path, int* count = nullptr) const;
+  /// Fills the MIS path of an estimate: light[0..nl) (its L_k in light_sums,
+  /// or null), `gap` slots for a merged vertex the caller fills, then
+  /// camera[nc-1..0] (its C_t in camera_sums, or null); with sums, only the
+  /// window the prefix leaves is filled.
+  void AssemblePath(const Vertex* light, int nl, const double* light_sums, const Vertex* camera, int nc,
+                    const double* camera_sums, int gap, MisScratch& m) const;
+  /// A light path's L_k (lig from LightPath), or null without prefix sums.
+  const double* LightSums(const UpbpPassState& s, const Vertex* lig) const {
+    return mis_prefix_ ? s.light_prefix.data() + (lig - s.vertices.data()) : nullptr;
+  }
+  const double* CameraSums(const CameraScratch& c) const {
+    return mis_prefix_ ? c.camera_prefix.data() : nullptr;
+  }
+  /// The prefix sums of a subpath's vertices v[0..n) (L_k, or C_t at [t - 1]).
+  static void PrefixSums(const Vertex* v, int n, bool light_side, const upbp::MisSettings& settings,
+                         MisScratch& m, std::vector<double>& out);
   double Weight(MisScratch& m, upbp::Technique t, const upbp::MisSettings& settings) const;
   void Add(PassImage& image, int pixel, int order, const RGB& value, upbp::Estimator e) const;
 
@@ -138,6 +162,7 @@ class UpbpIntegrator final : public Integrator {
   int light_paths_, beam_paths_;
   bool short_photon_beams_, short_query_beams_;
   bool debug_layers_;
+  bool mis_prefix_;  // MIS over prefix sums (else the full walk per estimate, for checking)
   double scene_radius_;
   SubpathSampler sampler_;
   bool tables_ = false;                    // upbp_ms

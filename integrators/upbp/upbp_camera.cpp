@@ -12,27 +12,27 @@ namespace haze {
 namespace {
 using upbp::MisVertex;
 
-// Copies light[0..nl) and camera[nc-1..0] into the MIS path, `gap` slots
-// between them for a merged vertex the caller fills.
-void AssemblePath(const PathVertex* light, int nl, const PathVertex* camera, int nc, int gap,
-                  std::vector<MisVertex>& mis, std::vector<Vec3>& pos) {
-  const int n = nl + gap + nc;
-  mis.assign(size_t(n), MisVertex{});
-  pos.resize(size_t(n));
-  // A light vertex's forward densities are the light side's; a camera vertex's the camera side's.
-  auto put = [&](const PathVertex& v, size_t j, bool light_side) {
-    MisVertex& m = mis[j];
-    m.pl = light_side ? v.pdf_fwd : v.pdf_rev;
-    m.pc = light_side ? v.pdf_rev : v.pdf_fwd;
-    m.l_beam = light_side ? v.beam_ratio_fwd : v.beam_ratio_rev;
-    m.c_beam = light_side ? v.beam_ratio_rev : v.beam_ratio_fwd;
-    m.medium = v.is_medium();
-    m.specular = v.delta;
-    m.delta_light = j == 0 && v.delta_light;
-    pos[j] = v.p;
-  };
-  for (int j = 0; j < nl; ++j) put(light[j], size_t(j), true);
-  for (int k = 0; k < nc; ++k) put(camera[k], size_t(n - 1 - k), false);
+// A subpath vertex as MIS sees it: a light vertex's forward densities are
+// the light side's, a camera vertex's the camera side's.
+MisVertex ToMisVertex(const PathVertex& v, bool light_side, bool first_of_path) {
+  MisVertex m;
+  m.pl = light_side ? v.pdf_fwd : v.pdf_rev;
+  m.pc = light_side ? v.pdf_rev : v.pdf_fwd;
+  m.l_beam = light_side ? v.beam_ratio_fwd : v.beam_ratio_rev;
+  m.c_beam = light_side ? v.beam_ratio_rev : v.beam_ratio_fwd;
+  m.medium = v.is_medium();
+  m.specular = v.delta;
+  m.delta_light = first_of_path && v.delta_light;
+  return m;
+}
+
+double SinBetween(const Vec3& a, const Vec3& b) { return Length(Cross(a, b)); }
+
+// sin theta at x between the directions toward prev and next (BB1D's Jacobian).
+double SinAt(const Vec3& prev, const Vec3& x, const Vec3& next) {
+  const Vec3 a = x - prev, b = x - next;
+  const double la = Length(a), lb = Length(b);
+  return la > 0 && lb > 0 ? SinBetween(a / la, b / lb) : 0;
 }
 
 // Flight densities at distance t along a piece: forward (an event there),
@@ -63,19 +63,64 @@ RGB SafeDivide(const RGB& a, const RGB& b) {
   return RGB(b.r > 0 ? a.r / b.r : 0, b.g > 0 ? a.g / b.g : 0, b.b > 0 ? a.b / b.b : 0);
 }
 
-double SinBetween(const Vec3& a, const Vec3& b) { return Length(Cross(a, b)); }
 }  // namespace
 
-double UpbpIntegrator::Weight(MisScratch& m, upbp::Technique t, const upbp::MisSettings& settings) const {
-  // sin theta between the light-side and camera-side directions at every medium vertex (BB1D's Jacobian).
-  const int n = int(m.mis.size());
-  for (int j = 1; (settings.estimators & upbp::kBb1d) && j + 1 < n; ++j) {
-    if (!m.mis[size_t(j)].medium) continue;
-    const Vec3 a = m.pos[size_t(j)] - m.pos[size_t(j - 1)], b = m.pos[size_t(j)] - m.pos[size_t(j + 1)];
-    const double la = Length(a), lb = Length(b);
-    m.mis[size_t(j)].sin_theta = la > 0 && lb > 0 ? SinBetween(a / la, b / lb) : 0;
+void UpbpIntegrator::PrefixSums(const Vertex* v, int n, bool light_side, const upbp::MisSettings& settings,
+                                MisScratch& m, std::vector<double>& out) {
+  m.mis.resize(size_t(n));
+  for (int j = 0; j < n; ++j) {
+    m.mis[size_t(j)] = ToMisVertex(v[j], light_side, light_side && j == 0);
+    if ((settings.estimators & upbp::kBb1d) && j >= 1 && j + 1 < n && v[j].is_medium())
+      m.mis[size_t(j)].sin_theta = SinAt(v[j - 1].p, v[j].p, v[j + 1].p);
   }
-  return upbp::MisWeight(m.mis.data(), n, t, settings);
+  out.resize(size_t(n));
+  if (light_side) {
+    upbp::LightPrefixSums(m.mis.data(), n, settings, out.data());
+  } else {
+    upbp::CameraPrefixSums(m.mis.data(), n, settings, out.data());
+  }
+}
+
+void UpbpIntegrator::AssemblePath(const Vertex* light, int nl, const double* light_sums, const Vertex* camera,
+                                  int nc, const double* camera_sums, int gap, MisScratch& m) const {
+  const int n = nl + gap + nc;
+  // Entries outside the window keep whatever they held: MIS does not read them.
+  m.mis.resize(size_t(n));
+  m.pos.resize(size_t(n));
+  // A prefix stands for every split up to the light side's third-last vertex
+  // and from the camera side's on: the estimate's own densities are in the
+  // last two vertices of either side (upbp_mis.h).
+  m.prefix = {};
+  const int light_cut = nl + gap - 2, camera_cut = nc - 2;
+  if (light_sums && light_cut >= 0) m.prefix = {light_cut, light_sums[light_cut], 0, 0};
+  if (camera_sums && camera_cut >= 1) {
+    m.prefix.camera_cut = camera_cut;
+    m.prefix.camera_sum = camera_sums[camera_cut - 1];
+  }
+  m.lo = std::max(m.prefix.light_cut, 0);
+  m.hi = n - 1 - m.prefix.camera_cut;
+  // Positions one further on each side: sin theta at the window's ends.
+  const int pos_lo = std::max(m.lo - 1, 0), pos_hi = std::min(m.hi + 1, n - 1);
+  for (int j = pos_lo; j < std::min(nl, pos_hi + 1); ++j) {
+    if (j >= m.lo) m.mis[size_t(j)] = ToMisVertex(light[j], true, j == 0);
+    m.pos[size_t(j)] = light[j].p;
+  }
+  for (int j = std::max(nl, m.lo); j < std::min(nl + gap, m.hi + 1); ++j) m.mis[size_t(j)] = MisVertex{};
+  for (int j = std::max(nl + gap, pos_lo); j <= pos_hi; ++j) {
+    const Vertex& v = camera[n - 1 - j];
+    if (j <= m.hi) m.mis[size_t(j)] = ToMisVertex(v, false, false);
+    m.pos[size_t(j)] = v.p;
+  }
+}
+
+double UpbpIntegrator::Weight(MisScratch& m, upbp::Technique t, const upbp::MisSettings& settings) const {
+  // sin theta between the light-side and camera-side directions at the window's medium vertices.
+  const int n = int(m.mis.size());
+  const int end = std::min(m.hi, n - 2);
+  for (int j = std::max(m.lo, 1); (settings.estimators & upbp::kBb1d) && j <= end; ++j)
+    if (m.mis[size_t(j)].medium)
+      m.mis[size_t(j)].sin_theta = SinAt(m.pos[size_t(j - 1)], m.pos[size_t(j)], m.pos[size_t(j + 1)]);
+  return upbp::MisWeight(m.mis.data(), n, t, settings, m.prefix);
 }
 
 void UpbpIntegrator::RenderTile(const Tile& tile, int64_t pass, const PassState* state,
@@ -95,6 +140,9 @@ void UpbpIntegrator::TracePixel(int pixel, double x, double y, int64_t pass, con
   scratch.pieces.clear();
   const bool beams = estimators_ & (upbp::kPb2d | upbp::kBb1d);
   sampler_.CameraSubpath(ray, rng, scratch.camera, beams || ms_on_ ? &scratch.pieces : nullptr);
+  if (mis_prefix_)
+    PrefixSums(scratch.camera.data(), int(scratch.camera.size()), false, s.mis, scratch.mis,
+               scratch.camera_prefix);
   if (estimators_ & upbp::kBpt) Connect(pixel, s, uint32_t(pixel % light_paths_), scratch, rng, image);
   if (estimators_ & (upbp::kSurf | upbp::kPp3d)) MergePoints(pixel, s, scratch, image);
   if (beams) MergeQueryBeams(pixel, s, scratch, image);
@@ -107,6 +155,8 @@ void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_p
   const std::vector<Vertex>& cam = scratch.camera;
   int num_light = 0;
   const Vertex* lig = LightPath(s, light_path, &num_light);
+  const double* light_sums = LightSums(s, lig);
+  const double* camera_sums = CameraSums(scratch);
   const int num_camera = int(cam.size());
   MisScratch& m = scratch.mis;
   for (int t = 2; t <= num_camera; ++t) {
@@ -121,7 +171,7 @@ void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_p
         if (shape.emission.IsBlack() || !InRange(pt.order)) continue;
         const RGB value = pt.beta * AreaLightEmitted(shape, pt.n, Normalize(pt_minus.p - pt.p));
         if (value.IsBlack()) continue;
-        AssemblePath(nullptr, 0, cam.data(), t, 0, m.mis, m.pos);
+        AssemblePath(nullptr, 0, nullptr, cam.data(), t, camera_sums, 0, m);
         m.mis[0].pl = sampler_.LightOriginPdf(pt);
         m.mis[1].pl = SubpathSampler::ConvertDensity(
                           sampler_.EmissionPdfDir(pt, Normalize(pt_minus.p - pt.p)), pt, pt_minus) *
@@ -164,7 +214,8 @@ void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_p
       if (value.IsBlack()) continue;
       // The full path: lig[0..s) (or the sampled light vertex), then cam[t-1..0].
       const int sc = s_count;
-      AssemblePath(sc == 1 ? &sampled : lig, sc, cam.data(), t, 0, m.mis, m.pos);
+      AssemblePath(sc == 1 ? &sampled : lig, sc, sc == 1 ? nullptr : light_sums, cam.data(), t, camera_sums,
+                   0, m);
       MisVertex& x_pt = m.mis[size_t(sc)];
       MisVertex& x_ptm = m.mis[size_t(sc + 1)];
       MisVertex& x_qs = m.mis[size_t(sc - 1)];
@@ -180,7 +231,8 @@ void UpbpIntegrator::Connect(int pixel, const UpbpPassState& s, uint32_t light_p
 }
 
 void UpbpIntegrator::LightTrace(const upbp::MisSettings& settings, const Vertex* lig, int num_light,
-                                std::vector<UpbpPassState::Chunk::Splat>& out, MisScratch& m) const {
+                                const double* light_sums, std::vector<UpbpPassState::Chunk::Splat>& out,
+                                MisScratch& m) const {
   Vertex camera;
   camera.type = Vertex::Type::kCamera;
   camera.p = scene_.camera.eye;
@@ -192,7 +244,7 @@ void UpbpIntegrator::LightTrace(const upbp::MisSettings& settings, const Vertex*
     SubpathSampler::ConnectionDensities conn;
     const RGB value = sampler_.CameraConnection(lig, s, &c, &conn) / double(light_paths_);
     if (value.IsBlack()) continue;
-    AssemblePath(lig, s, &camera, 1, 0, m.mis, m.pos);
+    AssemblePath(lig, s, light_sums, &camera, 1, nullptr, 0, m);
     m.mis[size_t(s - 1)].pc = sampler_.Pdf(camera, nullptr, qs) * conn.toward_light_end;
     m.mis[size_t(s - 1)].c_beam = conn.beam_ratio_light_end;
     if (s >= 2) m.mis[size_t(s - 2)].pc = sampler_.Pdf(qs, &camera, lig[s - 2]) * lig[s - 2].flight_rev;
@@ -204,6 +256,7 @@ void UpbpIntegrator::MergePoints(int pixel, const UpbpPassState& s, CameraScratc
                                  PassImage& image) const {
   const std::vector<Vertex>& cam = scratch.camera;
   MisScratch& m = scratch.mis;
+  const double* camera_sums = CameraSums(scratch);
   const double inv_pp3d = 1.0 / s.mis.pp3d_factor, inv_surf = 1.0 / s.mis.surf_factor;
   for (int k = 1; k < int(cam.size()); ++k) {
     const Vertex& c = cam[size_t(k)];
@@ -231,7 +284,7 @@ void UpbpIntegrator::MergePoints(int pixel, const UpbpPassState& s, CameraScratc
       if (f.IsBlack()) return;
       const RGB value = lv.beta * f * camera_beta * (medium ? inv_pp3d : inv_surf);
       // Full path: lig[0..i] (the photon is x_i), then cam[k-1..0].
-      AssemblePath(lig, i + 1, cam.data(), k, 0, m.mis, m.pos);
+      AssemblePath(lig, i + 1, LightSums(s, lig), cam.data(), k, camera_sums, 0, m);
       MisVertex& xi = m.mis[size_t(i)];
       // The camera's density at the photon, not at its own vertex c: every
       // technique must weigh the same path (its vertices the photon's
@@ -267,6 +320,7 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
                                      PassImage& image) const {
   const std::vector<Vertex>& cam = scratch.camera;
   MisScratch& m = scratch.mis;
+  const double* camera_sums = CameraSums(scratch);
   const double max_length = 2 * scene_radius_;
   const double r_pb2d2 = s.r_pb2d * s.r_pb2d, r_bb1d2 = s.r_bb1d * s.r_bb1d;
   const double inv_pb2d = 1.0 / s.mis.pb2d_factor, inv_bb1d = 1.0 / s.mis.bb1d_factor;
@@ -301,7 +355,7 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
         const RGB value =
             q.beta * fl.tr * (HenyeyGreenstein(Dot(w_light, -q.d), lv.g) * inv_pb2d / p_beam) * lv.beta;
         // Full path: lig[0..i], then cam[v..0].
-        AssemblePath(lig, i + 1, cam.data(), v + 1, 0, m.mis, m.pos);
+        AssemblePath(lig, i + 1, LightSums(s, lig), cam.data(), v + 1, camera_sums, 0, m);
         MisVertex& xi = m.mis[size_t(i)];
         // At the photon's position (see MergePoints): the direction toward it, not the ray's.
         const Vertex* cv_prev = v >= 1 ? &cam[size_t(v - 1)] : nullptr;
@@ -348,7 +402,7 @@ void UpbpIntegrator::MergeQueryBeams(int pixel, const UpbpPassState& s, CameraSc
         const RGB value = b.beta * fb.tr * medium.sigma_s * q.beta * fq.tr *
                           (HenyeyGreenstein(Dot(b.d, -q.d), medium.g) * inv_bb1d / (sin_theta * pb * pq));
         // Full path: lig[0..vl], the merged point, cam[v..0].
-        AssemblePath(lig, vl + 1, cam.data(), v + 1, 1, m.mis, m.pos);
+        AssemblePath(lig, vl + 1, LightSums(s, lig), cam.data(), v + 1, camera_sums, 1, m);
         const int i = vl + 1;
         const Vec3 x = q.o + q.d * tc;
         m.pos[size_t(i)] = x;

@@ -92,34 +92,81 @@ double TechniqueDensity(const MisVertex* path, int n, Technique t, const MisSett
   return 0;
 }
 
-double MisWeight(const MisVertex* path, int n, Technique t, const MisSettings& settings) {
+namespace {
+// T(s) of MisPrefix: the techniques of split s relative to BPT(s) (before:
+// x_{s-1}, null for s = 0; at: x_s), each through the heuristic.
+// merges_in_range: 1 <= s - 1 <= n - 2.
+double SplitTerm(const MisVertex* before, const MisVertex& at, bool last, bool merges_in_range,
+                 const MisSettings& settings) {
+  const double beta = settings.exponent;
+  double term = 0;
+  if (settings.estimators & kBpt) {
+    const bool valid = before ? !before->specular && !at.specular : !at.delta_light;
+    if (valid) term += Heuristic(last ? settings.light_tracing_count : 1.0, beta);
+  }
+  if (!merges_in_range || before->specular) return term;
+  for (Estimator e : kMerges)
+    if ((settings.estimators & e) && (e == kSurf ? !before->medium : before->medium))
+      term += Heuristic(MergeFactor(*before, e, settings), beta);
+  return term;
+}
+
+double SplitTerm(const MisVertex* path, int n, int s, const MisSettings& settings) {
+  return SplitTerm(s > 0 ? &path[s - 1] : nullptr, path[s], s == n - 1, s - 1 >= 1 && s - 1 <= n - 2,
+                   settings);
+}
+}  // namespace
+
+void LightPrefixSums(const MisVertex* light, int n, const MisSettings& settings, double* out) {
+  // Splits inside the subpath: never the last of a full path (count 1), merges in range from x_1 on.
+  double sum = 0;
+  for (int k = 0; k < n; ++k) {
+    if (k > 0) sum *= Heuristic(Remap(light[k - 1].pc) / Remap(light[k - 1].pl), settings.exponent);
+    sum += SplitTerm(k > 0 ? &light[k - 1] : nullptr, light[k], false, k - 1 >= 1, settings);
+    out[k] = sum;
+  }
+}
+
+void CameraPrefixSums(const MisVertex* camera, int n, const MisSettings& settings, double* out) {
+  // Split n - t of a full path: x_{s-1} is camera[t], x_s camera[t - 1]; t = 1 is light tracing.
+  double sum = 0;
+  for (int t = 1; t < n; ++t) {
+    if (t > 1) sum *= Heuristic(Remap(camera[t - 1].pl) / Remap(camera[t - 1].pc), settings.exponent);
+    sum += SplitTerm(&camera[t], camera[t - 1], t == 1, true, settings);
+    out[t - 1] = sum;
+  }
+}
+
+double MisWeight(const MisVertex* path, int n, Technique t, const MisSettings& settings,
+                 const MisPrefix& prefix) {
   if (!TechniqueValid(path, n, t, settings)) return 0;
   const double beta = settings.exponent;
   const int s_ref = t.estimator == kBpt ? t.index : t.index + 1;
-  auto bpt_count = [&](int s) { return s == n - 1 ? settings.light_tracing_count : 1.0; };
-  const double own =
-      t.estimator == kBpt ? bpt_count(s_ref) : MergeFactor(path[t.index], t.estimator, settings);
+  const double own = t.estimator == kBpt ? (s_ref == n - 1 ? settings.light_tracing_count : 1.0)
+                                         : MergeFactor(path[t.index], t.estimator, settings);
 
   // rho_s = BPT(s) / BPT(s_ref), walked outward from s_ref; each split s
-  // also carries the merges at vertex s - 1 (whose density is BPT(s) times a factor).
-  double sum = 0;
-  auto add_split = [&](int s, double rho) {
-    if (BptValid(path, n, s, settings)) sum += Heuristic(rho * bpt_count(s), beta);
-    const int i = s - 1;
-    for (Estimator e : kMerges)
-      if (MergeValid(path, n, e, i, settings))
-        sum += Heuristic(rho * MergeFactor(path[i], e, settings), beta);
-  };
-  add_split(s_ref, 1.0);
+  // carries T(s), BPT(s) and the merges at x_{s-1} (whose density is BPT(s)
+  // times a factor). The walks stop where a prefix sum takes over.
+  double sum = SplitTerm(path, n, s_ref, settings);
   double rho = 1;
   for (int s = s_ref - 1; s >= 0; --s) {
     rho *= Remap(path[s].pc) / Remap(path[s].pl);
-    add_split(s, rho);
+    if (s == prefix.light_cut) {
+      sum += Heuristic(rho, beta) * prefix.light_sum;
+      break;
+    }
+    sum += Heuristic(rho, beta) * SplitTerm(path, n, s, settings);
   }
+  const int camera_split = prefix.camera_cut > 0 ? n - prefix.camera_cut : -1;
   rho = 1;
   for (int s = s_ref + 1; s <= n - 1; ++s) {
     rho *= Remap(path[s - 1].pl) / Remap(path[s - 1].pc);
-    add_split(s, rho);
+    if (s == camera_split) {
+      sum += Heuristic(rho, beta) * prefix.camera_sum;
+      break;
+    }
+    sum += Heuristic(rho, beta) * SplitTerm(path, n, s, settings);
   }
   // Deep in a dense medium the densities and beam ratios leave double's
   // range (a long query beam's 1 / event density at exp(-700)): inf / inf.

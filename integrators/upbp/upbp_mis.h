@@ -60,7 +60,38 @@ bool TechniqueValid(const MisVertex* path, int n, Technique t, const MisSettings
 /// The technique's extended density, as the plain product above (for tests;
 /// MisWeight uses ratios).
 double TechniqueDensity(const MisVertex* path, int n, Technique t, const MisSettings& settings);
-/// The MIS weight of technique t for the path (0 if t is not valid).
-double MisWeight(const MisVertex* path, int n, Technique t, const MisSettings& settings);
+/// The denominator's terms of the splits deep inside one subpath, summed
+/// once per subpath instead of once per estimate (the recursion of VCM,
+/// Georgiev et al. 2012, sec. 4, applied to the sum above): with
+/// T(s) = [BPT(s) valid] H(BPT(s)'s count) + sum of H(factor) over the merges
+/// valid at x_{s-1}, and H the heuristic (multiplicative: H(ab) = H(a) H(b)),
+///   light side  L_0 = T(0),      L_k = H(pc_{k-1} / pl_{k-1}) L_{k-1} + T(k)
+///   camera side C_1 = T(n - 1),  C_t = H(pl_{n-t} / pc_{n-t}) C_{t-1} + T(n - t)
+/// (delta densities remapped to 1), so that sum_{s<=k} H(BPT(s)) T(s) =
+/// H(BPT(k)) L_k and sum_{s>=n-t} H(BPT(s)) T(s) = H(BPT(n-t)) C_t. A sum
+/// stands for its splits only where every density it reads is the
+/// estimate's: up to two vertices before an estimate's connection or merge
+/// on either side, so L at its light side's third-last vertex and C at
+/// its camera side's (MisPrefix).
+struct MisPrefix {
+  int light_cut = -1;     // k (< the technique's s): splits s <= k are light_sum (-1: none)
+  double light_sum = 0;   // L_k
+  int camera_cut = 0;     // t: splits s >= n - t (> the technique's s) are camera_sum (0: none)
+  double camera_sum = 0;  // C_t
+};
+/// L_k for k = 0..n-1 of a light subpath's MIS vertices (light[0] on the
+/// light; pl its own densities). Entries whose pc the subpath has not fixed
+/// (its last two) are computed from whatever it holds: no estimate reads them.
+void LightPrefixSums(const MisVertex* light, int n, const MisSettings& settings, double* out);
+/// C_t for t = 1..n-1 (out[t - 1]) of a camera subpath's MIS vertices in
+/// the camera's order (camera[0] the camera; pl the light side's densities),
+/// for full paths in which camera[t] is not the light vertex x_0.
+void CameraPrefixSums(const MisVertex* camera, int n, const MisSettings& settings, double* out);
+
+/// The MIS weight of technique t for the path (0 if t is not valid). With a
+/// prefix, path entries before its light cut and from n - camera cut on are
+/// not read.
+double MisWeight(const MisVertex* path, int n, Technique t, const MisSettings& settings,
+                 const MisPrefix& prefix = {});
 
 }  // namespace haze::upbp

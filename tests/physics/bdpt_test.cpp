@@ -1,6 +1,7 @@
 // bdpt against volpath (and lighttrace) on scenes they can all render, per
 // pixel block and per order layer; the eta^2 law behind glass; linearity in
-// the light; MIS variants; determinism of the t = 1 splats.
+// the light; MIS variants; determinism of the t = 1 splats; the MIS prefix
+// sums leave the image as the full ratio walk gives it.
 #include <cmath>
 #include <string>
 #include <vector>
@@ -209,6 +210,35 @@ TEST(Bdpt, DeterministicAcrossThreadCounts) {
   for (int l = 0; l < layout.num_layers(); ++l)
     for (int p = 0; p < layout.num_pixels(); ++p)
       ASSERT_EQ(one.film.Mean(l, p), two.film.Mean(l, p)) << "layer " << l << " pixel " << p;
+}
+
+TEST(Bdpt, MisPrefixSumsGiveTheFullWalksImage) {
+  // Same seeds, so the same paths: only the weights' sums are regrouped.
+  // Area and point lights, glass, the camera in fog; long paths (max_depth 24).
+  const std::vector<std::pair<std::string, std::string>> scenes = {
+      {"cube", kAreaLitCube},
+      {"glass", GlassScene("", kLamp)},
+      {"point light in a medium", DeltaLights(Fog::kAroundObjects)},
+      {"camera in fog", DeltaLights(Fog::kCameraInside)}};
+  for (const auto& [name, scene] : scenes)
+    for (const char* mis : {"power", "balance"}) {
+      const std::map<std::string, std::string> params{{"max_depth", "24"}, {"mis", mis}};
+      std::map<std::string, std::string> walk_params = params;
+      walk_params["mis_prefix"] = "false";
+      const Rendered prefix = Render(scene, "bdpt", 2, params, 49);
+      const Rendered walk = Render(scene, "bdpt", 2, walk_params, 49);
+      const FilmLayout& layout = prefix.film.layout();
+      double total = 0;
+      for (int l = 0; l < layout.num_layers(); ++l)
+        for (int p = 0; p < layout.num_pixels(); ++p) {
+          const RGB a = prefix.film.Mean(l, p), b = walk.film.Mean(l, p);
+          total += b[0] + b[1] + b[2];
+          for (int c = 0; c < 3; ++c)
+            ASSERT_NEAR(a[c], b[c], 1e-9 * (std::abs(b[c]) + 1e-6))
+                << name << ", mis " << mis << ", layer " << layout.LayerName(l) << ", pixel " << p;
+        }
+      EXPECT_GT(total, 0) << name;
+    }
 }
 
 TEST(Bdpt, RefusesWhatItCannotRender) {

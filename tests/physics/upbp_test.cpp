@@ -1,7 +1,8 @@
 // upbp against bdpt (the unbiased reference) per order layer: an
 // index-matched sphere, a glass sphere under an area light and under a point
 // light; each estimator alone on the path class it can sample; the debug
-// layers partition color; determinism across thread counts.
+// layers partition color; determinism across thread counts; the MIS prefix
+// sums leave the image as the full walk per estimate gives it.
 //
 // The merging estimators are biased by their kernel radius. The radii here
 // (0.4-1 % of the scene's bounding radius, shrinking per pass) are small
@@ -13,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/physics/ms_test_scenes.h"
 #include "tests/physics/render_helpers.h"
 #include "tests/physics/test_scenes.h"
 
@@ -195,6 +197,40 @@ TEST(Upbp, DeterministicAcrossThreadCounts) {
   const Rendered one = Render(kGlassArea, "upbp", 3, params, 64, 1);
   const Rendered two = Render(kGlassArea, "upbp", 3, params, 64, 2);
   EXPECT_TRUE(one.film.SameState(two.film));
+}
+
+// Same seeds, so the same estimates: only the weights' arithmetic differs
+// (their sums regrouped). Media of 1-30 mean free paths, behind glass and
+// index-matched, with short and long beams of either kind.
+TEST(Upbp, MisPrefixSumsGiveTheFullWalksImage) {
+  struct Case {
+    std::string name, scene;
+    std::map<std::string, std::string> params;
+  };
+  const std::vector<Case> cases = {
+      {"matched sphere", kMatchedSphere, kSmallRadii},
+      {"glass, area light", kGlassArea,
+       With(kSmallRadii, {{"photon_beams", "long"}, {"query_beams", "short"}})},
+      {"glass, point light", kGlassPoint, kSmallRadii},
+      {"dense glass sphere", DenseSphere(20, true), With(kSmallRadii, {{"max_depth", "64"}})},
+  };
+  for (const Case& c : cases) {
+    const Rendered prefix = Render(c.scene, "upbp", 2, c.params, 70);
+    const Rendered walk = Render(c.scene, "upbp", 2, With(c.params, {{"mis_prefix", "false"}}), 70);
+    const FilmLayout& l = prefix.film.layout();
+    std::vector<int> layers = {kColorLayer};
+    for (int k = 0; k < l.num_extra_layers(); ++k) layers.push_back(l.ExtraLayer(k));
+    double total = 0;
+    for (int layer : layers)
+      for (int p = 0; p < l.num_pixels(); ++p) {
+        const RGB a = prefix.film.Mean(layer, p), b = walk.film.Mean(layer, p);
+        total += b.r + b.g + b.b;
+        for (int ch = 0; ch < 3; ++ch)
+          ASSERT_NEAR(a[ch], b[ch], 1e-9 * (std::abs(b[ch]) + 1e-6))
+              << c.name << ", layer " << l.LayerName(layer) << ", pixel " << p << ", channel " << ch;
+      }
+    EXPECT_GT(total, 0) << c.name;
+  }
 }
 
 TEST(Upbp, RefusesWhatItCannotRender) {

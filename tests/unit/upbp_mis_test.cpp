@@ -1,9 +1,11 @@
 // UPBP's extended MIS (integrators/upbp/upbp_mis.h) over randomly generated
 // paths: the weights of all techniques that can sample a path sum to 1, and
 // without delta vertices each weight is the heuristic over the techniques'
-// plain density products (the definitions, not the ratio walk).
+// plain density products (the definitions, not the ratio walk); the
+// per-subpath prefix sums leave every weight as the full walk gives it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -141,6 +143,47 @@ TEST(UpbpMis, NoMergeOrConnectionAtASpecularVertex) {
   settings.estimators = kBpt;
   settings.exponent = 0;
   EXPECT_DOUBLE_EQ(MisWeight(path.data(), 5, {kBpt, 1}, settings), 1.0 / 3.0);
+}
+
+TEST(UpbpMis, PrefixSumsGiveTheFullWalksWeights) {
+  Rng rng(13, 0, 0);
+  int compared = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int n = 2 + int(rng.UniformInt(12));
+    const auto path = RandomPath(rng, n, /*allow_delta=*/true);
+    const unsigned estimators = 1 + rng.UniformInt(31);
+    const double exponent = std::array<double, 3>{0, 1, 2}[rng.UniformInt(3)];
+    const MisSettings settings = RandomSettings(rng, estimators, exponent);
+    // The light subpath is the path itself, the camera subpath the path reversed.
+    std::vector<double> light_sums(static_cast<size_t>(n)), camera_sums(static_cast<size_t>(n));
+    const std::vector<MisVertex> camera(path.rbegin(), path.rend());
+    LightPrefixSums(path.data(), n, settings, light_sums.data());
+    CameraPrefixSums(camera.data(), n, settings, camera_sums.data());
+    for (const Technique& t : AllTechniques(n)) {
+      if (!TechniqueValid(path.data(), n, t, settings)) continue;
+      const int s_ref = t.estimator == kBpt ? t.index : t.index + 1;
+      // Any cut short of the technique's split (k < s_ref, n - t_cut > s_ref)
+      // whose camera part stays off the light vertex (n - t_cut >= 2).
+      MisPrefix prefix;
+      prefix.light_cut = int(rng.UniformInt(uint32_t(s_ref + 1))) - 1;
+      if (prefix.light_cut >= 0) prefix.light_sum = light_sums[size_t(prefix.light_cut)];
+      prefix.camera_cut = int(rng.UniformInt(uint32_t(std::min(n - s_ref, n - 1))));
+      if (prefix.camera_cut > 0) prefix.camera_sum = camera_sums[size_t(prefix.camera_cut - 1)];
+      // Entries the prefix stands for must not be read: poison them.
+      std::vector<MisVertex> poisoned = path;
+      for (int j = 0; j < n; ++j)
+        if (j < prefix.light_cut || j >= n - prefix.camera_cut) {
+          MisVertex& v = poisoned[size_t(j)];
+          v.pl = v.pc = v.l_beam = v.c_beam = v.sin_theta = NAN;
+        }
+      const double full = MisWeight(path.data(), n, t, settings);
+      ASSERT_NEAR(MisWeight(poisoned.data(), n, t, settings, prefix), full, 1e-12 * std::max(1.0, full))
+          << "trial " << trial << ", n " << n << ", technique " << EstimatorName(t.estimator) << " "
+          << t.index << ", cuts " << prefix.light_cut << " / " << prefix.camera_cut;
+      compared += prefix.light_cut >= 0 || prefix.camera_cut > 0;
+    }
+  }
+  EXPECT_GT(compared, 20000);
 }
 
 }  // namespace
