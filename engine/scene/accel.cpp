@@ -20,6 +20,7 @@ namespace {
 // does not depend on the lifetime of the caller's shape vector.
 struct ShapeRecord {
   ShapeType type = ShapeType::kMesh;
+  unsigned set = kBlockingShapes;  // or kPassThroughShapes
   int interior_medium = -1;
   Vec3 center;
   double radius = 0;
@@ -251,10 +252,17 @@ void ErrorCallback(void* /*user*/, RTCError code, const char* message) {
 
 struct Accel::Impl {
   RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
+  RTCScene scene = nullptr;  // every shape
+  // The blocking shapes and the pass-through ones apart, sharing the
+  // geometries (Embree's ray masks are tested only after a primitive's hit,
+  // so they would not spare the blocking triangles' tests). Null where a
+  // set is empty; `scene` itself where it holds every shape.
+  RTCScene blocking = nullptr, pass_through = nullptr;
+  bool any_blocking = false;
   std::vector<ShapeRecord> shapes;  // never resized after construction: user pointers point into it
   std::vector<unsigned> spheres;    // the spheres in the scene (radius > 0), for ClosestBoundary
   bool any_mesh = false;            // a non-empty mesh is in the scene
+  bool any_pass_through = false;    // a non-empty pass-through shape is in the scene
   std::vector<uint8_t> mesh_media;  // mesh_media[m] != 0: a mesh in the scene has interior_medium m
   double extent = 0;                // largest |coordinate| of the geometry
 
@@ -264,6 +272,8 @@ struct Accel::Impl {
   }
 
   ~Impl() {
+    if (blocking && blocking != scene) rtcReleaseScene(blocking);
+    if (pass_through && pass_through != scene) rtcReleaseScene(pass_through);
     if (scene) rtcReleaseScene(scene);
     if (device) rtcReleaseDevice(device);
   }
@@ -330,11 +340,44 @@ struct Accel::Impl {
   void Attach(RTCGeometry geom, unsigned id) {
     rtcCommitGeometry(geom);
     rtcAttachGeometryByID(scene, geom, id);
-    rtcReleaseGeometry(geom);  // the scene holds its own reference
+    (shapes[id].set == kPassThroughShapes ? any_pass_through : any_blocking) = true;
+    geometries.push_back({geom, id});  // attached to the set's scene once both sets are known
+  }
+
+  std::vector<std::pair<RTCGeometry, unsigned>> geometries;
+
+  RTCScene NewScene() const {
+    RTCScene s = rtcNewScene(device);
+    rtcSetSceneFlags(s, RTC_SCENE_FLAG_ROBUST);
+    rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_MEDIUM);
+    return s;
+  }
+
+  // The set scenes, then every geometry's reference handed to the scenes.
+  void CommitScenes() {
+    rtcCommitScene(scene);
+    const bool split = any_blocking && any_pass_through;
+    blocking = any_blocking ? (split ? NewScene() : scene) : nullptr;
+    pass_through = any_pass_through ? (split ? NewScene() : scene) : nullptr;
+    for (const auto& [geom, id] : geometries) {
+      if (split)
+        rtcAttachGeometryByID(shapes[id].set == kPassThroughShapes ? pass_through : blocking, geom, id);
+      rtcReleaseGeometry(geom);  // the scenes hold their own references
+    }
+    geometries.clear();
+    if (split) {
+      rtcCommitScene(blocking);
+      rtcCommitScene(pass_through);
+    }
+  }
+
+  RTCScene SceneOf(unsigned set) const {
+    return set == kAllShapes ? scene : (set == kBlockingShapes ? blocking : pass_through);
   }
 };
 
-Accel::Accel(const std::vector<Shape>& shapes) : impl_(std::make_unique<Impl>()) {
+Accel::Accel(const std::vector<Shape>& shapes, const std::vector<bool>& pass_through)
+    : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.device = rtcNewDevice(nullptr);
   if (m.device == nullptr) {
@@ -342,9 +385,7 @@ Accel::Accel(const std::vector<Shape>& shapes) : impl_(std::make_unique<Impl>())
                              std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) + ")");
   }
   rtcSetDeviceErrorFunction(m.device, ErrorCallback, nullptr);
-  m.scene = rtcNewScene(m.device);
-  rtcSetSceneFlags(m.scene, RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneBuildQuality(m.scene, RTC_BUILD_QUALITY_MEDIUM);
+  m.scene = m.NewScene();
 
   m.shapes.resize(shapes.size());
   for (size_t i = 0; i < shapes.size(); ++i) {
@@ -352,6 +393,7 @@ Accel::Accel(const std::vector<Shape>& shapes) : impl_(std::make_unique<Impl>())
     ShapeRecord& rec = m.shapes[i];
     rec.type = s.type;
     rec.interior_medium = s.interior_medium;
+    rec.set = i < pass_through.size() && pass_through[i] ? kPassThroughShapes : kBlockingShapes;
     const auto id = static_cast<unsigned>(i);
     // Empty shapes are left out; geomIDs are explicit, so the others keep
     // their index.
@@ -363,7 +405,7 @@ Accel::Accel(const std::vector<Shape>& shapes) : impl_(std::make_unique<Impl>())
       m.AddMesh(s, id);
     }
   }
-  rtcCommitScene(m.scene);
+  m.CommitScenes();
   if (const RTCError err = rtcGetDeviceError(m.device); err != RTC_ERROR_NONE) {
     throw std::runtime_error("embree: scene build failed (error " + std::to_string(static_cast<int>(err)) +
                              ")");
@@ -372,8 +414,9 @@ Accel::Accel(const std::vector<Shape>& shapes) : impl_(std::make_unique<Impl>())
 
 Accel::~Accel() = default;
 
-bool Accel::Intersect(const Ray& ray, SurfaceHit* hit) const {
-  if (!(ray.tmax > 0)) return false;  // empty interval; also keeps NaN away from Embree
+bool Accel::Intersect(const Ray& ray, SurfaceHit* hit, unsigned shapes) const {
+  const RTCScene scene = impl_->SceneOf(shapes);
+  if (!(ray.tmax > 0) || scene == nullptr) return false;  // empty interval; also keeps NaN away from Embree
   Context c;
   rtcInitIntersectContext(&c.ctx);
   c.ray = &ray;
@@ -397,7 +440,7 @@ bool Accel::Intersect(const Ray& ray, SurfaceHit* hit) const {
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   c.tfar_written = rh.ray.tfar;
 
-  rtcIntersect1(impl_->scene, &c.ctx, &rh);
+  rtcIntersect1(scene, &c.ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
 
   const ShapeRecord& s = impl_->shapes[rh.hit.geomID];
@@ -429,8 +472,9 @@ bool Accel::Intersect(const Ray& ray, SurfaceHit* hit) const {
   return true;
 }
 
-bool Accel::Occluded(const Ray& ray) const {
-  if (!(ray.tmax > 0)) return false;
+bool Accel::Occluded(const Ray& ray, unsigned shapes) const {
+  const RTCScene scene = impl_->SceneOf(shapes);
+  if (!(ray.tmax > 0) || scene == nullptr) return false;
   Context c;
   rtcInitIntersectContext(&c.ctx);
   c.ray = &ray;
@@ -451,7 +495,7 @@ bool Accel::Occluded(const Ray& ray) const {
   r.flags = 0;
   c.tfar_written = r.tfar;
 
-  rtcOccluded1(impl_->scene, &c.ctx, &r);
+  rtcOccluded1(scene, &c.ctx, &r);
   return r.tfar < 0;
 }
 

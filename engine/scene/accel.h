@@ -25,17 +25,23 @@ struct BoundaryPoint {
   int shape = -1;       // index into the shapes the Accel was built from
 };
 
+/// The shapes a query sees: those that block shadow rays, the index-matched
+/// boundaries (null material) that connections cross, or both.
+enum ShapeSet : unsigned { kBlockingShapes = 1u, kPassThroughShapes = 2u, kAllShapes = 3u };
+
 class Accel {
  public:
-  explicit Accel(const std::vector<Shape>& shapes);
+  /// pass_through[i]: shape i is an index-matched boundary (empty: none is).
+  explicit Accel(const std::vector<Shape>& shapes, const std::vector<bool>& pass_through = {});
   ~Accel();
   Accel(const Accel&) = delete;
   Accel& operator=(const Accel&) = delete;
 
-  /// Closest hit with t in (0, ray.tmax). Fills hit and returns true on a hit.
-  bool Intersect(const Ray& ray, SurfaceHit* hit) const;
-  /// Any hit with t in (0, ray.tmax).
-  bool Occluded(const Ray& ray) const;
+  /// Closest hit with t in (0, ray.tmax) among `shapes` (a ShapeSet). Fills
+  /// hit and returns true on a hit.
+  bool Intersect(const Ray& ray, SurfaceHit* hit, unsigned shapes = kAllShapes) const;
+  /// Any hit with t in (0, ray.tmax) among `shapes`.
+  bool Occluded(const Ray& ray, unsigned shapes = kAllShapes) const;
 
   /// Nearest surface point to x over the shapes whose interior_medium ==
   /// medium, or over every shape when medium < 0. False when no such shape

@@ -314,7 +314,10 @@ std::unique_ptr<Scene> ParseScene(const json& j, const std::string& file_for_mes
 
   for (const Shape& s : scene->shapes) scene->bounds.Extend(s.Bounds());
   scene->hash = HashScene(j, file_for_messages, mesh_files);
-  scene->accel = std::make_unique<Accel>(scene->shapes);
+  std::vector<bool> pass_through(scene->shapes.size());
+  for (size_t i = 0; i < scene->shapes.size(); ++i)
+    pass_through[i] = scene->materials[size_t(scene->shapes[i].material)].type == MaterialType::kNull;
+  scene->accel = std::make_unique<Accel>(scene->shapes, pass_through);
   return scene;
 }
 

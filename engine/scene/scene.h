@@ -34,7 +34,10 @@ struct Scene {
 
   std::unique_ptr<Accel> accel;
 
-  bool Intersect(const Ray& ray, SurfaceHit* hit) const { return accel->Intersect(ray, hit); }
+  bool Intersect(const Ray& ray, SurfaceHit* hit, unsigned set = kAllShapes) const {
+    return accel->Intersect(ray, hit, set);
+  }
+  bool Occluded(const Ray& ray, unsigned set = kAllShapes) const { return accel->Occluded(ray, set); }
   const Material& MaterialAt(const SurfaceHit& hit) const {
     return materials[size_t(shapes[size_t(hit.shape)].material)];
   }

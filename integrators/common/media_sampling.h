@@ -62,13 +62,16 @@ inline double FreeFlightDensity(const Medium& m, const RGB& tr, bool scattered) 
 template <typename OnPiece>
 RGB ShadowTransmittance(const Scene& scene, Vec3 origin, const Vec3& dir, double distance, MediumStack stack,
                         OnPiece&& on_piece) {
+  // Every shape but an index-matched boundary blocks the segment: one
+  // any-hit query over those, then the boundary crossings alone for the media.
+  if (scene.Occluded(Ray{origin, dir, distance}, kBlockingShapes)) return RGB(0);
   RGB tr(1.0);
   // A shadow ray never needs more crossings than nested boundaries allow;
   // the bound only protects against pathological geometry.
   for (int crossing = 0; crossing < 64; ++crossing) {
     Ray ray{origin, dir, distance};
     SurfaceHit hit;
-    const bool found = scene.Intersect(ray, &hit);
+    const bool found = scene.Intersect(ray, &hit, kPassThroughShapes);
     const double seg = found ? hit.t : distance;
     const int medium = stack.Current();
     if (medium >= 0) {
@@ -77,9 +80,7 @@ RGB ShadowTransmittance(const Scene& scene, Vec3 origin, const Vec3& dir, double
       tr *= piece;
       on_piece(m, piece);
     }
-    if (tr.IsBlack()) return tr;
-    if (!found) return tr;
-    if (scene.MaterialAt(hit).type != MaterialType::kNull) return RGB(0);
+    if (tr.IsBlack() || !found) return tr;
     stack.Cross(scene, hit.shape, hit.n, dir);
     const double eps = SurfaceEpsilon(hit.p);
     origin = hit.p + dir * eps;

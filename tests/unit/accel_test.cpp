@@ -278,6 +278,34 @@ TEST(AccelTest, NearestHitAcrossShapesAndGeomIds) {
   EXPECT_NEAR(hit.t, 3 - 1e-9, 1e-13);
 }
 
+TEST(AccelTest, ShapeSetsSeeOnlyTheirShapes) {
+  // A pass-through sphere (an index-matched boundary) between two blocking
+  // rectangles, and a blocking sphere: each set sees its own shapes, with
+  // the shapes' own indices; a set with no shape sees nothing.
+  const std::vector<Shape> shapes = {
+      MakeRectangle({0, 0, 5}, {2, 0, 0}, {0, 2, 0}), test::MakeSphereShape({0, 0, 0}, 1),
+      MakeRectangle({0, 0, -5}, {2, 0, 0}, {0, 2, 0}), test::MakeSphereShape({4, 0, 0}, 1)};
+  const Accel accel(shapes, {false, true, false, false});
+  const Ray up{{0, 0, -3}, {0, 0, 1}};
+  SurfaceHit hit;
+  ASSERT_TRUE(accel.Intersect(up, &hit));
+  EXPECT_EQ(hit.shape, 1);
+  ASSERT_TRUE(accel.Intersect(up, &hit, kPassThroughShapes));
+  EXPECT_EQ(hit.shape, 1);
+  EXPECT_NEAR(hit.t, 2, 1e-12);
+  ASSERT_TRUE(accel.Intersect(up, &hit, kBlockingShapes));
+  EXPECT_EQ(hit.shape, 0);
+  EXPECT_NEAR(hit.t, 8, 1e-6);
+  EXPECT_TRUE(accel.Occluded({{0, 0, -3}, {0, 0, 1}, 3}, kPassThroughShapes));
+  EXPECT_FALSE(accel.Occluded({{0, 0, -3}, {0, 0, 1}, 3}, kBlockingShapes));
+  EXPECT_TRUE(accel.Occluded({{4, 0, -3}, {0, 0, 1}, 3}, kBlockingShapes));  // the blocking sphere
+  EXPECT_FALSE(accel.Occluded({{4, 0, -3}, {0, 0, 1}, 3}, kPassThroughShapes));
+  const Accel blocking_only(shapes);
+  EXPECT_FALSE(blocking_only.Intersect(up, &hit, kPassThroughShapes));
+  ASSERT_TRUE(blocking_only.Intersect(up, &hit, kBlockingShapes));
+  EXPECT_EQ(hit.shape, 1);
+}
+
 TEST(AccelTest, EmptyScene) {
   const Accel accel(std::vector<Shape>{});
   SurfaceHit hit;
