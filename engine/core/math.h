@@ -57,7 +57,7 @@ constexpr Vec3 Cross(const Vec3& a, const Vec3& b) {
 }
 inline double LengthSquared(const Vec3& v) { return Dot(v, v); }
 inline double Length(const Vec3& v) { return std::sqrt(Dot(v, v)); }
-inline Vec3 Normalize(const Vec3& v) { return v / Length(v); }
+inline Vec3 Normalize(const Vec3& v) { return v * (1.0 / Length(v)); }
 inline Vec3 Min(const Vec3& a, const Vec3& b) {
   return {std::min(a.x, b.x), std::min(a.y, b.y), std::min(a.z, b.z)};
 }

@@ -124,59 +124,46 @@ void BdptIntegrator::PrefixSums(const std::vector<Vertex>& path, bool light_side
     const Vertex& v = path[i];
     const bool delta_before = i > 0 ? path[i - 1].delta : (light_side && v.delta_light);
     const bool valid = light_side ? !v.delta && !delta_before : i > 0 && !v.delta && !delta_before;
-    sum = Ratio(v) * (sum + (valid ? 1.0 : 0.0));
+    sum = Ratio(v.pdf_rev, v.pdf_fwd) * (sum + (valid ? 1.0 : 0.0));
     out[i] = sum;
   }
 }
 
-double BdptIntegrator::Ratio(const Vertex& v) const {
+double BdptIntegrator::Ratio(double pdf_rev, double pdf_fwd) const {
   if (mis_ == Mis::kNone) return 1;
-  const double rev = v.pdf_rev != 0 ? v.pdf_rev : 1.0, fwd = v.pdf_fwd != 0 ? v.pdf_fwd : 1.0;
+  const double rev = pdf_rev != 0 ? pdf_rev : 1.0, fwd = pdf_fwd != 0 ? pdf_fwd : 1.0;
   return mis_ == Mis::kPower ? (rev * rev) / (fwd * fwd) : rev / fwd;
 }
 
-double BdptIntegrator::MisWeight(Subpaths& paths, const Vertex* sampled, int s, int t,
+double BdptIntegrator::MisWeight(const Subpaths& paths, const Vertex* sampled, int s, int t,
                                  const ConnectionDensities& conn) const {
-  std::vector<Vertex>& light = paths.light;
-  std::vector<Vertex>& camera = paths.camera;
+  const std::vector<Vertex>& light = paths.light;
+  const std::vector<Vertex>& camera = paths.camera;
   if (s + t == 2) return 1;  // s = 0 only: TracePixel skips s = t = 1
-  // The strategy's sampled endpoint replaces the subpath's own (s = 1, t = 1).
-  Vertex saved_end;
-  bool pushed_light = false;
-  if (s == 1) {
-    if (light.empty()) {
-      light.push_back(*sampled);
-      pushed_light = true;
-    } else {
-      saved_end = light[0];
-      light[0] = *sampled;
-    }
-  } else if (t == 1) {
-    saved_end = camera[0];
-    camera[0] = *sampled;
-  }
-  Vertex* qs = s > 0 ? &light[size_t(s - 1)] : nullptr;
-  Vertex* pt = t > 0 ? &camera[size_t(t - 1)] : nullptr;
-  Vertex* qs_minus = s > 1 ? &light[size_t(s - 2)] : nullptr;
-  Vertex* pt_minus = t > 1 ? &camera[size_t(t - 2)] : nullptr;
-  const double old_pt = pt ? pt->pdf_rev : 0, old_ptm = pt_minus ? pt_minus->pdf_rev : 0;
-  const double old_qs = qs ? qs->pdf_rev : 0, old_qsm = qs_minus ? qs_minus->pdf_rev : 0;
+  // The connection's end vertices; the strategy's sampled endpoint stands
+  // for the subpath's own at s = 1 (next-event estimation) and t = 1.
+  const Vertex* qs = s == 1 ? sampled : (s > 1 ? &light[size_t(s - 1)] : nullptr);
+  const Vertex* pt = t == 1 ? sampled : &camera[size_t(t - 1)];
+  const Vertex* qs_minus = s > 1 ? &light[size_t(s - 2)] : nullptr;
+  const Vertex* pt_minus = t > 1 ? &camera[size_t(t - 2)] : nullptr;
+  auto light_at = [&](int i) -> const Vertex& { return i == s - 1 ? *qs : light[size_t(i)]; };
+  auto camera_at = [&](int i) -> const Vertex& { return i == t - 1 ? *pt : camera[size_t(i)]; };
 
   // Densities of the connection vertices as the other side would sample them.
-  if (pt)
-    pt->pdf_rev =
-        s > 0 ? sampler_.Pdf(*qs, qs_minus, *pt) * conn.toward_camera_end : sampler_.LightOriginPdf(*pt);
+  const double pt_rev =
+      s > 0 ? sampler_.Pdf(*qs, qs_minus, *pt) * conn.toward_camera_end : sampler_.LightOriginPdf(*pt);
+  double pt_minus_rev = 0;
   if (pt_minus) {
     if (s > 0) {
-      pt_minus->pdf_rev = sampler_.Pdf(*pt, qs, *pt_minus) * pt_minus->flight_rev;
+      pt_minus_rev = sampler_.Pdf(*pt, qs, *pt_minus) * pt_minus->flight_rev;
     } else {  // pt is on an emitter: its emission density toward pt_minus
-      pt_minus->pdf_rev = SubpathSampler::ConvertDensity(
-                              sampler_.EmissionPdfDir(*pt, Normalize(pt_minus->p - pt->p)), *pt, *pt_minus) *
-                          pt_minus->flight_rev;
+      pt_minus_rev = SubpathSampler::ConvertDensity(
+                         sampler_.EmissionPdfDir(*pt, Normalize(pt_minus->p - pt->p)), *pt, *pt_minus) *
+                     pt_minus->flight_rev;
     }
   }
-  if (qs) qs->pdf_rev = sampler_.Pdf(*pt, pt_minus, *qs) * conn.toward_light_end;
-  if (qs_minus) qs_minus->pdf_rev = sampler_.Pdf(*qs, pt, *qs_minus) * qs_minus->flight_rev;
+  const double qs_rev = qs ? sampler_.Pdf(*pt, pt_minus, *qs) * conn.toward_light_end : 0;
+  const double qs_minus_rev = qs_minus ? sampler_.Pdf(*qs, pt, *qs_minus) * qs_minus->flight_rev : 0;
 
   // The ratio walk (Veach 1997, sec. 10.2) outward from the connection;
   // beyond the two vertices next to it on either side the densities are the
@@ -184,34 +171,24 @@ double BdptIntegrator::MisWeight(Subpaths& paths, const Vertex* sampled, int s, 
   double sum = 0, ri = 1;
   const int camera_stop = mis_prefix_ && t >= 3 ? t - 3 : 0;
   for (int i = t - 1; i > camera_stop; --i) {
-    ri *= Ratio(camera[size_t(i)]);
-    if (!camera[size_t(i)].delta && !camera[size_t(i - 1)].delta) sum += ri;
+    const Vertex& v = camera_at(i);
+    ri *= Ratio(i == t - 1 ? pt_rev : (i == t - 2 ? pt_minus_rev : v.pdf_rev), v.pdf_fwd);
+    if (!v.delta && !camera_at(i - 1).delta) sum += ri;
   }
   if (camera_stop > 0) sum += ri * paths.camera_prefix[size_t(camera_stop)];
   ri = 1;
   const int light_stop = mis_prefix_ && s >= 3 ? s - 3 : -1;
   for (int i = s - 1; i > light_stop; --i) {
-    ri *= Ratio(light[size_t(i)]);
-    const bool delta_before = i > 0 ? light[size_t(i - 1)].delta : light[0].delta_light;
-    if (!light[size_t(i)].delta && !delta_before) sum += ri;
+    const Vertex& v = light_at(i);
+    ri *= Ratio(i == s - 1 ? qs_rev : (i == s - 2 ? qs_minus_rev : v.pdf_rev), v.pdf_fwd);
+    const bool delta_before = i > 0 ? light_at(i - 1).delta : v.delta_light;
+    if (!v.delta && !delta_before) sum += ri;
   }
   if (light_stop >= 0) sum += ri * paths.light_prefix[size_t(light_stop)];
-
-  if (pt) pt->pdf_rev = old_pt;
-  if (pt_minus) pt_minus->pdf_rev = old_ptm;
-  if (qs) qs->pdf_rev = old_qs;
-  if (qs_minus) qs_minus->pdf_rev = old_qsm;
-  if (pushed_light) {
-    light.pop_back();
-  } else if (s == 1) {
-    light[0] = saved_end;
-  } else if (t == 1) {
-    camera[0] = saved_end;
-  }
   return 1.0 / (1.0 + sum);
 }
 
-double BdptIntegrator::Weight(Subpaths& paths, const Vertex* sampled, int s, int t,
+double BdptIntegrator::Weight(const Subpaths& paths, const Vertex* sampled, int s, int t,
                               const ConnectionDensities& conn) const {
   // A strategy chosen on its own is an unbiased estimator of its path class.
   if (only_s_ >= 0 || only_t_ >= 0) return 1;

@@ -64,11 +64,12 @@ class BdptIntegrator final : public Integrator {
   void TracePixel(int pixel, double x, double y, int64_t pass, Subpaths& paths, PassImage& image,
                   std::vector<Splat>& splats) const;
   using ConnectionDensities = SubpathSampler::ConnectionDensities;
-  double MisWeight(Subpaths& paths, const Vertex* sampled, int s, int t,
+  double MisWeight(const Subpaths& paths, const Vertex* sampled, int s, int t,
                    const ConnectionDensities& conn) const;
-  double Weight(Subpaths& paths, const Vertex* sampled, int s, int t, const ConnectionDensities& conn) const;
-  /// The heuristic's ratio pdf_rev / pdf_fwd at v (delta densities remapped to 1).
-  double Ratio(const Vertex& v) const;
+  double Weight(const Subpaths& paths, const Vertex* sampled, int s, int t,
+                const ConnectionDensities& conn) const;
+  /// The heuristic's ratio of a vertex's densities (delta densities remapped to 1).
+  double Ratio(double pdf_rev, double pdf_fwd) const;
   /// Prefix sums of the ratio walk over a subpath's vertices (MisWeight).
   void PrefixSums(const std::vector<Vertex>& path, bool light_side, std::vector<double>& out) const;
 
