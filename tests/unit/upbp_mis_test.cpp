@@ -69,15 +69,28 @@ MisSettings RandomSettings(Rng& rng, unsigned estimators, double exponent) {
   return s;
 }
 
+// A random path of 2..13 vertices (delta vertices allowed) with random
+// estimators, heuristic and factors.
+struct RandomCase {
+  int n = 0;
+  std::vector<MisVertex> path;
+  MisSettings settings;
+};
+RandomCase MakeRandomCase(Rng& rng) {
+  RandomCase c;
+  c.n = 2 + int(rng.UniformInt(12));
+  c.path = RandomPath(rng, c.n, /*allow_delta=*/true);
+  const unsigned estimators = 1 + rng.UniformInt(31);
+  const double exponent = std::array<double, 3>{0, 1, 2}[rng.UniformInt(3)];
+  c.settings = RandomSettings(rng, estimators, exponent);
+  return c;
+}
+
 TEST(UpbpMis, WeightsOfAllTechniquesSumToOne) {
   Rng rng(11, 0, 0);
   int checked = 0;
   for (int trial = 0; trial < 4000; ++trial) {
-    const int n = 2 + int(rng.UniformInt(12));
-    const auto path = RandomPath(rng, n, /*allow_delta=*/true);
-    const unsigned estimators = 1 + rng.UniformInt(31);
-    const double exponent = std::array<double, 3>{0, 1, 2}[rng.UniformInt(3)];
-    const MisSettings settings = RandomSettings(rng, estimators, exponent);
+    const auto [n, path, settings] = MakeRandomCase(rng);
     double sum = 0;
     int valid = 0;
     for (const Technique& t : AllTechniques(n)) {
@@ -92,8 +105,8 @@ TEST(UpbpMis, WeightsOfAllTechniquesSumToOne) {
     }
     if (valid == 0) continue;
     ++checked;
-    ASSERT_NEAR(sum, 1.0, 1e-10) << "trial " << trial << ", n " << n << ", estimators " << estimators
-                                 << ", exponent " << exponent;
+    ASSERT_NEAR(sum, 1.0, 1e-10) << "trial " << trial << ", n " << n << ", estimators " << settings.estimators
+                                 << ", exponent " << settings.exponent;
   }
   EXPECT_GT(checked, 3000);
 }
@@ -149,11 +162,7 @@ TEST(UpbpMis, PrefixSumsGiveTheFullWalksWeights) {
   Rng rng(13, 0, 0);
   int compared = 0;
   for (int trial = 0; trial < 4000; ++trial) {
-    const int n = 2 + int(rng.UniformInt(12));
-    const auto path = RandomPath(rng, n, /*allow_delta=*/true);
-    const unsigned estimators = 1 + rng.UniformInt(31);
-    const double exponent = std::array<double, 3>{0, 1, 2}[rng.UniformInt(3)];
-    const MisSettings settings = RandomSettings(rng, estimators, exponent);
+    const auto [n, path, settings] = MakeRandomCase(rng);
     // The light subpath is the path itself, the camera subpath the path reversed.
     std::vector<double> light_sums(static_cast<size_t>(n)), camera_sums(static_cast<size_t>(n));
     const std::vector<MisVertex> camera(path.rbegin(), path.rend());
