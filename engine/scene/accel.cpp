@@ -258,10 +258,12 @@ struct Accel::Impl {
   // so they would not spare the blocking triangles' tests). Null where a
   // set is empty; `scene` itself where it holds every shape.
   RTCScene blocking = nullptr, pass_through = nullptr;
-  bool any_blocking = false;
+  // During construction: the geometries made so far, with our reference.
+  std::vector<std::pair<RTCGeometry, unsigned>> geometries;
   std::vector<ShapeRecord> shapes;  // never resized after construction: user pointers point into it
   std::vector<unsigned> spheres;    // the spheres in the scene (radius > 0), for ClosestBoundary
   bool any_mesh = false;            // a non-empty mesh is in the scene
+  bool any_blocking = false;        // a non-empty blocking shape is in the scene
   bool any_pass_through = false;    // a non-empty pass-through shape is in the scene
   std::vector<uint8_t> mesh_media;  // mesh_media[m] != 0: a mesh in the scene has interior_medium m
   double extent = 0;                // largest |coordinate| of the geometry
@@ -272,6 +274,7 @@ struct Accel::Impl {
   }
 
   ~Impl() {
+    for (const auto& g : geometries) rtcReleaseGeometry(g.first);  // a constructor that threw
     if (blocking && blocking != scene) rtcReleaseScene(blocking);
     if (pass_through && pass_through != scene) rtcReleaseScene(pass_through);
     if (scene) rtcReleaseScene(scene);
@@ -343,8 +346,6 @@ struct Accel::Impl {
     (shapes[id].set == kPassThroughShapes ? any_pass_through : any_blocking) = true;
     geometries.push_back({geom, id});  // attached to the set's scene once both sets are known
   }
-
-  std::vector<std::pair<RTCGeometry, unsigned>> geometries;
 
   RTCScene NewScene() const {
     RTCScene s = rtcNewScene(device);
