@@ -45,8 +45,8 @@ for T in "$@"; do
       fi
       end=$(date +%s.%N)
       rel=$("$haze" diff "$image" "$reference" | grep -o 'relMSE [0-9.e+-]*' | head -n 1 | cut -d' ' -f2)
-      printf '%s T=%s seed=%s wall=%.3f relMSE=%s\n' "$name" "$T" "$seed" "$(echo "$end - $start" | bc)" "$rel" |
-        tee -a "$results"
+      wall=$(awk -v a="$start" -v b="$end" 'BEGIN { printf "%.3f", b - a }')
+      echo "$name T=$T seed=$seed wall=$wall relMSE=$rel" | tee -a "$results"
     done < "$methods"
   done
 done
@@ -73,6 +73,7 @@ awk -v thresholds="${THRESHOLDS:-1e-2 1e-3 3e-4}" '
           if (e[j] >= x && x >= e[j + 1]) found = sprintf("%.2f s", Interp(t[j], e[j], t[j + 1], e[j + 1], x));
         if (found == "" && k >= 1 && e[1] < x) found = sprintf("< %.2f s", t[1]);
         if (found == "" && k >= 2) found = sprintf("~%.1f s", Interp(t[k - 1], e[k - 1], t[k], e[k], x));
+        if (found == "") found = "n/a";
         line = line sprintf("  | to %s: %s", th[i], found);
       }
       print line;
