@@ -14,15 +14,25 @@ double Heuristic(double x, double exponent) {
   return std::pow(x, exponent);
 }
 
+// BPT(s) with x_{s-1} = before (null for s = 0) and x_s = at, s in range.
+bool BptValidAt(const MisVertex* before, const MisVertex& at, const MisSettings& settings) {
+  if (!(settings.estimators & kBpt)) return false;
+  if (!before) return !at.delta_light;  // the camera path may reach it through specular vertices
+  return !before->specular && !at.specular;
+}
+
+// Estimator e merging at v, an interior vertex (1 <= i <= n - 2).
+bool MergeValidAt(const MisVertex& v, Estimator e, const MisSettings& settings) {
+  if (!(settings.estimators & e) || v.specular) return false;
+  return e == kSurf ? !v.medium : v.medium;
+}
+
 bool BptValid(const MisVertex* path, int n, int s, const MisSettings& settings) {
-  if (!(settings.estimators & kBpt) || s < 0 || s > n - 1) return false;
-  if (s == 0) return !path[0].delta_light;  // the camera path may reach it through specular vertices
-  return !path[s - 1].specular && !path[s].specular;
+  return s >= 0 && s <= n - 1 && BptValidAt(s > 0 ? &path[s - 1] : nullptr, path[s], settings);
 }
 
 bool MergeValid(const MisVertex* path, int n, Estimator e, int i, const MisSettings& settings) {
-  if (!(settings.estimators & e) || i < 1 || i > n - 2 || path[i].specular) return false;
-  return e == kSurf ? !path[i].medium : path[i].medium;
+  return i >= 1 && i <= n - 2 && MergeValidAt(path[i], e, settings);
 }
 
 // The merge's factor over BPT(i + 1), with delta densities remapped.
@@ -100,14 +110,10 @@ double SplitTerm(const MisVertex* before, const MisVertex& at, bool last, bool m
                  const MisSettings& settings) {
   const double beta = settings.exponent;
   double term = 0;
-  if (settings.estimators & kBpt) {
-    const bool valid = before ? !before->specular && !at.specular : !at.delta_light;
-    if (valid) term += Heuristic(last ? settings.light_tracing_count : 1.0, beta);
-  }
-  if (!merges_in_range || before->specular) return term;
+  if (BptValidAt(before, at, settings)) term += Heuristic(last ? settings.light_tracing_count : 1.0, beta);
+  if (!merges_in_range) return term;
   for (Estimator e : kMerges)
-    if ((settings.estimators & e) && (e == kSurf ? !before->medium : before->medium))
-      term += Heuristic(MergeFactor(*before, e, settings), beta);
+    if (MergeValidAt(*before, e, settings)) term += Heuristic(MergeFactor(*before, e, settings), beta);
   return term;
 }
 
